@@ -207,7 +207,8 @@ class Simulator:
     # Assembly
     # ----------------------------------------------------------------------------------
     def set_wrist(self, theta, *, shaft: float | None = None, guess: str = "kinematics",
-                  tol: float = 1e-13, max_iter: int = 30) -> np.ndarray:
+                  R: np.ndarray | None = None, tol: float = 1e-13,
+                  max_iter: int = 30) -> np.ndarray:
         """Put the actuators at ``theta`` and assemble every passive joint.
 
         The passive joints (three intermediate and three platform hinges, the universal
@@ -218,8 +219,10 @@ class Simulator:
         Args:
             theta: actuator angles (rad), as returned by ``wrist.ik``.
             shaft: drive-shaft angle (rad); unchanged if None.
-            guess: ``"kinematics"`` starts from the analytic pose (wrist.fk), ``"current"``
-                from the passive joints as they are.
+            guess: ``"kinematics"`` starts from the analytic pose, ``"current"`` from
+                the passive joints as they are.
+            R: the platform orientation that ``theta`` reaches, if known (it selects the
+                assembly mode); otherwise ``wrist.fk(theta)`` from its default guess.
             tol: residual to reach (m / rad).
             max_iter: Gauss-Newton iterations.
 
@@ -235,7 +238,7 @@ class Simulator:
         if shaft is not None:
             d.qpos[self._qadr[N.SHAFT_JOINT]] = shaft
         if guess == "kinematics":
-            self._kinematic_guess(theta)
+            self._kinematic_guess(theta, self.wrist.fk(theta) if R is None else R)
         elif guess != "current":
             raise ValueError(f"guess = {guess!r}: expected 'kinematics' or 'current'")
         residual = self.project(tol=tol, max_iter=max_iter)
@@ -265,11 +268,10 @@ class Simulator:
             d.qpos[self.passive_qpos] -= step
         return residual
 
-    def _kinematic_guess(self, theta: np.ndarray) -> None:
+    def _kinematic_guess(self, theta: np.ndarray, R: np.ndarray) -> None:
         """Set the passive joints from the analytic wrist and universal-joint kinematics."""
         d = self.data
         wr = self.wrist
-        R = wr.fk(theta, guess=self.platform_rotation())
         theta0 = wr.home_theta()
         w0 = wr.w(theta0)
         v0 = wr.v(np.eye(3))

@@ -507,3 +507,18 @@ def test_module_does_not_import_mujoco_or_np_cross():
     assert "mujoco" not in names
     attrs = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
     assert "cross" not in attrs  # no np.cross in per-step code
+
+
+def test_crossflow_station_inputs():
+    x = np.linspace(-0.8, 0.8, 11)
+    a = crossflow_drag(x, 0.19, 1.2, RHO, 0.1, -0.2, 0.3, 0.4)
+    b = crossflow_drag(x, np.full(11, 0.19), np.full(11, 1.2), RHO, 0.1, -0.2, 0.3, 0.4)
+    c = crossflow_drag(
+        x, 0.19, 1.2, RHO, 0.1, -0.2, 0.3, 0.4, weights=trapezoid_weights(x)
+    )
+    np.testing.assert_allclose(a, b, rtol=1e-15)
+    np.testing.assert_allclose(a, c, rtol=1e-15)
+    with pytest.raises(ValueError):
+        crossflow_drag(x, np.full(10, 0.19), 1.2, RHO, 0.1, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        crossflow_drag(x[::-1], 0.19, 1.2, RHO, 0.1, 0.0, 0.0, 0.0)

@@ -45,7 +45,7 @@ from auv_mj.mjcf import names as N
 from auv_mj.params import VehicleParams, default_params
 from auv_mj.wrist import R_BODY_WRIST
 
-__all__ = ["build_spec", "compile_model", "write_model", "model_xml", "mesh_assets"]
+__all__ = ["build_spec", "compile_model", "generated_files", "write_model", "mesh_assets"]
 
 MESH_DIR = "assets"
 _HEADER = (
@@ -250,31 +250,31 @@ def compile_model(params: VehicleParams | None = None, *, clamped: bool = False)
     return build_spec(params, clamped=clamped).compile()
 
 
-def model_xml(params: VehicleParams | None = None) -> str:
-    """The MJCF text of the (free) vehicle, as committed in ``models/auv/auv.xml``."""
+def generated_files(params: VehicleParams | None = None) -> dict[str, bytes]:
+    """Every committed artifact, keyed by path relative to the vehicle folder."""
     spec = build_spec(params)
     spec.compile()
-    return spec.to_xml()
+    files = {key: bytes(data) for key, data in spec.assets.items()}
+    files["auv.xml"] = spec.to_xml().encode()
+    return files
 
 
 def write_model(out_dir: Path | None = None, params: VehicleParams | None = None) -> list[Path]:
     """Write ``auv.xml`` and ``assets/*.stl`` into ``out_dir`` (default ``models/auv``).
 
+    Each file is written to a temporary name and renamed, so an interrupted run never
+    leaves a half-written model.
+
     Returns:
         The paths written.
     """
     out_dir = Path(out_dir) if out_dir else paths.vehicle_dir()
-    p = params or default_params()
-    spec = build_spec(p)
-    spec.compile()
-    xml = spec.to_xml()
     written = []
-    (out_dir / MESH_DIR).mkdir(parents=True, exist_ok=True)
-    for key, data in spec.assets.items():
-        target = out_dir / key
-        target.write_bytes(data)
+    for rel, content in generated_files(params).items():
+        target = out_dir / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(target.name + ".tmp")
+        tmp.write_bytes(content)
+        tmp.replace(target)
         written.append(target)
-    target = out_dir / "auv.xml"
-    target.write_text(xml)
-    written.append(target)
     return written

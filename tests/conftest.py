@@ -1,0 +1,18 @@
+"""Shared fixtures. Tests never need a display; rendering tests set MUJOCO_GL=egl."""
+
+from __future__ import annotations
+
+import pytest
+
+from auv_mj.geometry import VehicleGeometry
+from auv_mj.params import default_params
+
+
+@pytest.fixture(scope="session")
+def params():
+    return default_params()
+
+
+@pytest.fixture(scope="session")
+def geometry(params):
+    return VehicleGeometry.from_params(params)
