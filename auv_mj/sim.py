@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from auv_mj import hooks
+from auv_mj.environment import Environment
 from auv_mj.geometry import VehicleGeometry
 from auv_mj.mjcf import names as N
 from auv_mj.mjcf.build import build_spec
@@ -43,6 +44,8 @@ class Simulator:
     Args:
         params: vehicle parameters (the bundled default when None).
         clamped: fix the hull to the world (test bench) instead of a free joint.
+        environment: the water (hydrodynamic switches, current). None: no hydrodynamic
+            hooks, the bare multibody under gravity.
 
     Attributes:
         params: the parameters the model was built from.
@@ -51,9 +54,16 @@ class Simulator:
         model, data: the MuJoCo model and data.
     """
 
-    def __init__(self, params: VehicleParams | None = None, *, clamped: bool = False):
+    def __init__(
+        self,
+        params: VehicleParams | None = None,
+        *,
+        clamped: bool = False,
+        environment: Environment | None = None,
+    ):
         self.params = params or default_params()
         self.clamped = clamped
+        self.environment = environment
         self.spec = build_spec(self.params, clamped=clamped)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
