@@ -34,6 +34,7 @@ __all__ = [
     "WristParams",
     "DuctParams",
     "ScrewParams",
+    "HydroParams",
     "DriveParams",
     "ServoParams",
     "SimulationParams",
@@ -124,6 +125,9 @@ class _Validated:
             elif typ is str:
                 if not isinstance(value, str):
                     raise ParamsError(f"{key} = {value!r}: expected a string")
+            elif typ is bool:
+                if not isinstance(value, bool):
+                    raise ParamsError(f"{key} = {value!r}: expected true or false")
             else:  # tuple[float, ...]
                 if not isinstance(value, (list, tuple)) or not all(
                     isinstance(x, (int, float)) and not isinstance(x, bool) for x in value
@@ -251,6 +255,25 @@ class DuctParams(_Validated):
 
 
 @dataclass(frozen=True, slots=True)
+class HydroParams(_Validated):
+    """Hydrodynamic coefficients of the hull and the finned duct."""
+
+    _section = "hydro"
+    roll_added_inertia_ratio: float = field(metadata=_spec(0.0, 1.0, lo_open=False))  # -
+    crossflow_cd: float = field(metadata=_spec(0.0, 3.0))  # -
+    strip_count: int = field(metadata=_spec(3, 201, lo_open=False))  # -
+    base_lift: bool = field(metadata=_spec())
+    roll_skin_cf: float = _nonneg()  # -
+    fin_lift_slope: float = field(metadata=_spec(0.0, 2 * math.pi))  # 1/rad
+    fin_stall: float = field(metadata=_spec(0.0, 45.0, deg=True))  # rad
+    fin_cd0: float = _nonneg()  # -
+    flat_plate_cn: float = _pos()  # -
+    fin_stations: int = field(metadata=_spec(2, 50, lo_open=False))  # -
+    duct_cf: float = _nonneg()  # -
+    duct_side_force: bool = field(metadata=_spec())
+
+
+@dataclass(frozen=True, slots=True)
 class ScrewParams(_Validated):
     """Fixed-pitch screw; Wageningen B-series validity box (Oosterveld 1975)."""
 
@@ -326,6 +349,7 @@ _SECTIONS: dict[str, type] = {
     "hull": HullParams,
     "wrist": WristParams,
     "duct": DuctParams,
+    "hydro": HydroParams,
     "screw": ScrewParams,
     "drive": DriveParams,
     "servo": ServoParams,
@@ -342,6 +366,7 @@ class VehicleParams:
     hull: HullParams
     wrist: WristParams
     duct: DuctParams
+    hydro: HydroParams
     screw: ScrewParams
     drive: DriveParams
     servo: ServoParams

@@ -103,6 +103,12 @@ class Simulator:
         self.screw_motor_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, N.SCREW_MOTOR)
         self._home_key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, N.HOME)
         self._hooks: list[hooks.Hook] = []
+        self.hydro = None
+        if environment is not None:
+            from auv_mj.hydrodynamics import HydroHook
+
+            self.hydro = HydroHook(self, environment)
+            self.add_hook(self.hydro)
         self.reset()
 
     # ----------------------------------------------------------------------------------
@@ -112,10 +118,12 @@ class Simulator:
         """Run ``hook(model, data)`` inside every physics step of this model."""
         self._hooks.append(hook)
         hooks.register(self.model, *self._hooks)
+        hooks.track(self.data)
 
     def close(self) -> None:
         """Remove this simulator's hooks from the global dispatcher."""
         hooks.unregister(self.model)
+        hooks.untrack(self.data)
         self._hooks.clear()
 
     def __enter__(self) -> "Simulator":
@@ -130,14 +138,21 @@ class Simulator:
         except Exception:  # interpreter shutdown
             pass
 
+    def force_terms(self) -> dict:
+        """The hydrodynamic terms of the last hook call (empty without an environment):
+        body-frame hull wrenches [X Y Z K M N] (N, N m) and screw/duct scalars."""
+        return dict(self.hydro.terms) if self.hydro is not None else {}
+
     def reset(self) -> None:
         """Return to the assembled home pose (keyframe ``home``) at rest."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self._home_key)
         mujoco.mj_forward(self.model, self.data)
+        hooks.raise_pending()
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps."""
         mujoco.mj_step(self.model, self.data, nstep=n)
+        hooks.raise_pending()
 
     @property
     def time(self) -> float:

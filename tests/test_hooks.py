@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 from mujoco import rollout
 
 from auv_mj import hooks
@@ -29,20 +30,52 @@ def test_hooks_act_per_model_inside_mj_step():
         hooks.register(b, _push(-2.0))
         assert hooks.installed()
         out = {}
+        datas = []
         for name, m in (("a", a), ("b", b), ("c", c)):
             d = mujoco.MjData(m)
+            hooks.track(d)
+            datas.append(d)
             mujoco.mj_step(m, d)
             out[name] = d.qacc[0] * float(m.body_mass[1])
         assert np.isclose(out["a"], 1.0) and np.isclose(out["b"], -2.0) and out["c"] == 0.0
+        # An untracked MjData of a registered model gets no forces, and it is counted.
+        before = hooks.untracked_calls()
+        d = mujoco.MjData(a)
+        mujoco.mj_step(a, d)
+        assert d.qacc[0] == 0.0 and hooks.untracked_calls() > before
     finally:
         hooks.unregister(a)
         hooks.unregister(b)
+        for d in datas:
+            hooks.untrack(d)
     assert not hooks.installed()  # the slot is given back when no model needs it
+
+
+def test_other_models_still_compile_while_hooks_are_installed():
+    """A Python callable in mjcb_control breaks every later compile (mujoco#1376)."""
+    a = mujoco.MjModel.from_xml_string(_XML)
+    try:
+        hooks.register(a, _push(1.0))
+        other = mujoco.MjModel.from_xml_string(_XML)  # would raise with a Python callback
+        assert other.nbody == 2
+    finally:
+        hooks.unregister(a)
+
+
+def test_hook_exceptions_are_raised_after_the_step():
+    def boom(m, d):
+        raise ZeroDivisionError("inside the hook")
+
+    with Simulator() as sim:
+        sim.add_hook(boom)
+        with pytest.raises(ZeroDivisionError, match="inside the hook"):
+            sim.step()
 
 
 def test_hooks_act_inside_mujoco_rollout():
     m = mujoco.MjModel.from_xml_string(_XML)
     d = mujoco.MjData(m)
+    hooks.track(d)
     try:
         hooks.register(m, _push(1.0))
         state0 = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
@@ -53,6 +86,7 @@ def test_hooks_act_inside_mujoco_rollout():
         assert np.isclose(qvel0, 100 * m.opt.timestep / m.body_mass[1], rtol=1e-9)
     finally:
         hooks.unregister(m)
+        hooks.untrack(d)
 
 
 def test_simulator_hooks_are_removed_on_close():
