@@ -391,6 +391,20 @@ class VehicleGeometry:
         """Mass of the whole vehicle (kg)."""
         return float(sum(b.mass for b in self.bodies.values()))
 
+    def hull_alone(self) -> BodyGeometry:
+        """The hull as one rigid body with the whole vehicle's mass, centre of mass and
+        inertia about it (wrist, duct and drive frozen at home)."""
+        N = _names()
+        com = self.centre_of_mass
+        inertia = np.zeros((3, 3))
+        for name, b in self.bodies.items():
+            R = np.eye(3) if name == N.HULL else R_BODY_WRIST
+            pos = b.com if name == N.HULL else self.centre + R_BODY_WRIST @ b.com
+            r = pos - com
+            inertia += R @ b.inertia @ R.T + b.mass * ((r @ r) * np.eye(3) - np.outer(r, r))
+        hull = self.bodies[N.HULL]
+        return BodyGeometry(N.HULL, hull.mesh, self.total_mass, com, inertia, hull.rgba)
+
     @cached_property
     def centre_of_mass(self) -> np.ndarray:
         """Centre of mass of the whole vehicle at home, hull frame (m)."""

@@ -49,6 +49,7 @@ hull frame origin. Units SI.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -134,10 +135,14 @@ class PlantCoefficients:
     duct_lift_slope: float
     duct_drag_k: float
     screw_disk_area: float = field(init=False)
+    fin_stations: tuple = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         r = self.screw.diameter / 2
         object.__setattr__(self, "screw_disk_area", math.pi * r * r)
+        object.__setattr__(
+            self, "fin_stations", tuple(zip(self.fin_r.tolist(), self.fin_dr.tolist()))
+        )
 
     @classmethod
     def from_params(cls, p: VehicleParams, geo: VehicleGeometry | None = None,
@@ -227,7 +232,7 @@ class PlantCoefficients:
 # --------------------------------------------------------------------------------------
 # Pure force functions
 # --------------------------------------------------------------------------------------
-def hull_wrench(c: PlantCoefficients, nu_r, *, drag: bool = True, lift: bool = True) -> np.ndarray:
+def hull_wrench(c: PlantCoefficients, nu_r, *, drag: bool = True, lift: bool = True) -> list:
     """Viscous wrench on the hull (drag and lift), body frame, about the hull origin.
 
     Args:
@@ -237,27 +242,30 @@ def hull_wrench(c: PlantCoefficients, nu_r, *, drag: bool = True, lift: bool = T
         lift: include the base lift.
 
     Returns:
-        (6,) [X Y Z K M N] in N and N m.
+        [X Y Z K M N] in N and N m (a list: this runs in every physics stage).
     """
-    u, v, w, p, q, r = (float(x) for x in nu_r)
+    u, v, w, p, q, r = nu_r
     X = Y = Z = K = M = Nn = 0.0
     if drag:
         speed = math.sqrt(u * u + v * v + w * w)
         cd = hydro.hoerner_axial_cd(c.length, c.diameter, speed, c.nu_water)
-        X -= 0.5 * c.rho * cd * c.frontal_area * abs(u) * u
-        vx = v + c.strip_x * r  # lateral section velocity (FLU)
-        wx = w - c.strip_x * q  # vertical section velocity
-        dY = -c.strip_k * np.abs(vx) * vx
-        dZ = -c.strip_k * np.abs(wx) * wx
-        Y += float(dY.sum())
-        Z += float(dZ.sum())
-        M -= float(c.strip_x @ dZ)
-        Nn += float(c.strip_x @ dY)
-        K -= c.roll_k * abs(p) * p
+        X = -0.5 * c.rho * cd * c.frontal_area * abs(u) * u
+        # Crossflow strips: lateral section velocity v + x r, vertical w - x q (FLU).
+        sec = c.strip_x * np.array([[r], [-q]])
+        sec[0] += v
+        sec[1] += w
+        dF = np.abs(sec)
+        dF *= sec
+        dF *= c.strip_k  # = -(dY, dZ) per strip
+        Y, Z = (-dF.sum(axis=1)).tolist()
+        x_dF_lat, x_dF_vert = (dF @ c.strip_x).tolist()
+        M = x_dF_vert  # M = -sum x dZ, and dZ = -dF[1]
+        Nn = -x_dF_lat  # N = sum x dY, and dY = -dF[0]
+        K = -c.roll_k * abs(p) * p
     if lift and c.base_area > 0.0 and u > 0.0:
-        cross = math.sqrt(v * v + w * w)
-        if cross > 0.0:
-            alpha = math.atan2(cross, u)
+        cross2 = v * v + w * w
+        if cross2 > 0.0:
+            alpha = math.atan2(math.sqrt(cross2), u)
             k = -c.rho * c.base_area * math.cos(0.5 * alpha) * u
             fy, fz = k * v, k * w
             Y += fy
@@ -265,7 +273,7 @@ def hull_wrench(c: PlantCoefficients, nu_r, *, drag: bool = True, lift: bool = T
             # moment of a force at (stern_x, 0, 0): (x, 0, 0) x (0, fy, fz)
             M -= c.stern_x * fz
             Nn += c.stern_x * fy
-    return np.array([X, Y, Z, K, M, Nn])
+    return [X, Y, Z, K, M, Nn]
 
 
 def disk_axial_flow(thrust: float, va: float, rho: float, area: float) -> float:
@@ -300,7 +308,7 @@ def duct_fin_torque(c: PlantCoefficients, screw_torque: float, axial_flow: float
     kvort = screw_torque / (c.rho * max(vx, 0.05) * math.pi * (c.duct_radius**2 - c.hub_radius**2))
     q = 0.0
     half_rho_c = 0.5 * c.rho * c.fin_chord
-    for r, dr in zip(c.fin_r, c.fin_dr):
+    for r, dr in c.fin_stations:
         wt = kvort / r - spin * r
         phi = math.atan2(wt, vx)
         alpha = phi - c.fin_pitch
@@ -317,22 +325,24 @@ def duct_fin_torque(c: PlantCoefficients, screw_torque: float, axial_flow: float
     return q
 
 
-def ring_wing_force(c: PlantCoefficients, axis, velocity) -> np.ndarray:
+def ring_wing_force(c: PlantCoefficients, axis, velocity) -> list:
     """Side force and skin drag of the nozzle moving at ``velocity`` relative to the water.
 
     The lateral part of the relative velocity, l = u - (u.n) n, meets a ring wing of
     lift slope C_L,a (Kuchemann & Weber: a ring lifts like a planar wing of twice its
     aspect ratio D/c) and reference area D c: F = -0.5 rho S C_L,a |u.n| l, plus skin
-    drag -0.5 rho Cf S_wet |u| u. World frame in and out (N).
+    drag -0.5 rho Cf S_wet |u| u. Any frame in and out (N); 3-sequences of floats.
     """
-    n = np.asarray(axis, dtype=float)
-    u = np.asarray(velocity, dtype=float)
-    a = float(u @ n)
-    lateral = u - a * n
-    speed = math.sqrt(float(u @ u))
-    return (-0.5 * c.rho * c.duct_ref_area * c.duct_lift_slope * abs(a)) * lateral - (
-        c.duct_drag_k * speed
-    ) * u
+    n0, n1, n2 = axis
+    u0, u1, u2 = velocity
+    a = u0 * n0 + u1 * n1 + u2 * n2
+    k_lift = -0.5 * c.rho * c.duct_ref_area * c.duct_lift_slope * abs(a)
+    k_drag = -c.duct_drag_k * math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    return [
+        k_lift * (u0 - a * n0) + k_drag * u0,
+        k_lift * (u1 - a * n1) + k_drag * u1,
+        k_lift * (u2 - a * n2) + k_drag * u2,
+    ]
 
 
 # --------------------------------------------------------------------------------------
@@ -358,8 +368,18 @@ def _hull_block_csr(m: mujoco.MjModel, dof0: int) -> tuple[np.ndarray, np.ndarra
 class HydroHook:
     """Applies the hydrodynamic, restoring and propulsive forces of one simulator.
 
-    Register it with :meth:`auv_mj.sim.Simulator.add_hook`; the simulator does so when
-    it is given an :class:`~auv_mj.environment.Environment`.
+    Register it with :meth:`auv_mj.sim.Simulator.add_hook` (the simulator does so when
+    it is given an :class:`~auv_mj.environment.Environment`), or with
+    :func:`auv_mj.hooks.register` for a model built elsewhere (``build_spec``).
+
+    Args:
+        model: the compiled vehicle model (full, clamped or hull-only).
+        params: the vehicle parameters it was built from.
+        environment: switches and current.
+        geometry: the vehicle geometry (built from ``params`` if None).
+        added_mass: a symmetric (6, 6) body-frame added-mass matrix about the hull
+            origin, replacing Imlay's spheroid.
+        paper_torque: use the paper's constant K_Q for the screw torque.
 
     Attributes:
         coefficients: the :class:`PlantCoefficients`.
@@ -368,123 +388,173 @@ class HydroHook:
             wrenches [X Y Z K M N]; screw thrust/torque and duct torque as scalars).
     """
 
-    def __init__(self, sim, environment: Environment, *, paper_torque: bool = False):
-        m = sim.model
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        params: VehicleParams,
+        environment: Environment,
+        *,
+        geometry: VehicleGeometry | None = None,
+        added_mass: np.ndarray | None = None,
+        paper_torque: bool = False,
+    ):
+        m = model
         self.environment = environment
         self.switches = environment.switches
         self.current = environment.current
-        self.coefficients = PlantCoefficients.from_params(
-            sim.params, sim.geometry, paper_torque=paper_torque
+        c = PlantCoefficients.from_params(params, geometry, paper_torque=paper_torque)
+        if added_mass is not None:
+            MA = np.asarray(added_mass, dtype=float)
+            if MA.shape != (6, 6) or not np.allclose(MA, MA.T, atol=1e-12 * np.abs(MA).max()):
+                raise ValueError("added_mass: expected a symmetric 6x6 matrix")
+            if np.linalg.eigvalsh(MA).min() < -1e-12 * np.abs(MA).max():
+                raise ValueError("added_mass: expected a positive semi-definite matrix")
+            c = dataclasses.replace(c, added_mass=0.5 * (MA + MA.T))
+        self.coefficients = c
+
+        def body(name):
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+
+        def site(name):
+            return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)
+
+        self.hull = body(N.HULL)
+        self.clamped = not any(
+            m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == self.hull
+            for j in range(m.njnt)
         )
-        self.clamped = sim.clamped
-        self.hull = sim.body_ids[N.HULL]
-        self.screw = sim.body_ids[N.SCREW]
-        self.duct = sim.body_ids[N.DUCT]
-        self.screw_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, N.SCREW_CENTRE)
-        self.duct_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, N.DUCT_CENTRE)
-        self._csr = None if self.clamped else _hull_block_csr(m, 0)
+        self.screw, self.duct = body(N.SCREW), body(N.DUCT)
+        self.screw_site, self.duct_site = site(N.SCREW_CENTRE), site(N.DUCT_CENTRE)
+        self.has_propulsor = self.screw >= 0 and self.duct >= 0
+        if not self.clamped:
+            k, i, j = _hull_block_csr(m, 0)
+            self._M_slots, self._M_flat = k, i * 6 + j
+        self._A = np.zeros((6, 6))
+        self._MA11, self._MA12 = c.added_mass[:3, :3].copy(), c.added_mass[:3, 3:].copy()
+        self._MA22 = c.added_mass[3:, 3:].copy()
+        self._MA_lin = c.added_mass[:, :3].copy()
         self._res = np.zeros(6)
-        self.terms: dict[str, np.ndarray | float] = {}
+        self._still = not self.switches.current or self.current == type(self.current)()
+        self._buoyancy = c.rho * c.gravity * c.volume
+        self.terms: dict[str, object] = {}
         if not self.switches.restoring:
             m.opt.gravity[:] = 0.0  # this simulator's own model; weight and buoyancy off
 
-    # The current's velocity and rate at the hull origin, world frame.
-    def _current(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        if not self.switches.current:
-            return np.zeros(3), np.zeros(3)
+    def current_at(self, d: mujoco.MjData) -> tuple[tuple, tuple]:
+        """The current's velocity and its rate along the hull's path, world frame."""
+        if self._still:
+            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         depth = -float(d.xpos[self.hull][2])
         depth_rate = 0.0 if self.clamped else -float(d.qvel[2])
-        vc = np.array(self.current.at(d.time, depth))
-        dvc = np.array(self.current.rate(d.time, depth, depth_rate))
-        return vc, dvc
+        return self.current.at(d.time, depth), self.current.rate(d.time, depth, depth_rate)
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        vc, dvc = self._current(d)
+        vc, dvc = self.current_at(d)
         if not self.clamped:
             self._hull(m, d, vc, dvc)
         self._propulsion(m, d, vc)
 
     def _hull(self, m, d, vc, dvc) -> None:
-        c, sw = self.coefficients, self.switches
-        R = d.xmat[self.hull].reshape(3, 3)
-        v_b = R.T @ d.qvel[0:3]
-        w_b = d.qvel[3:6].copy()
-        vc_b = R.T @ vc
-        v_r = v_b - vc_b
-        nu_r = np.concatenate([v_r, w_b])
-        MA = c.added_mass
-        f = np.zeros(6)
+        c, sw, terms = self.coefficients, self.switches, self.terms
+        Rm = d.xmat[self.hull].reshape(3, 3)
+        R0, R1, R2, R3, R4, R5, R6, R7, R8 = d.xmat[self.hull].tolist()
+        x, y, z, p, q, r = d.qvel[0:6].tolist()
+        # Body-frame velocity relative to the water: v_r = R^T (v_world - V_c).
+        x -= vc[0]
+        y -= vc[1]
+        z -= vc[2]
+        u = R0 * x + R3 * y + R6 * z
+        v = R1 * x + R4 * y + R7 * z
+        w = R2 * x + R5 * y + R8 * z
+        nu_r = (u, v, w, p, q, r)
+        f = [0.0] * 6
         if sw.added_mass:
             # M += T^T M_A T, T = blkdiag(R^T, I) (mujoco-notes.md 3c).
-            A = np.empty((6, 6))
-            A[:3, :3] = R @ MA[:3, :3] @ R.T
-            A[:3, 3:] = R @ MA[:3, 3:]
+            A = self._A
+            A[:3, :3] = Rm @ self._MA11 @ Rm.T
+            A[:3, 3:] = Rm @ self._MA12
             A[3:, :3] = A[:3, 3:].T
-            A[3:, 3:] = MA[3:, 3:]
-            k, i, j = self._csr
-            d.M[k] += A[i, j]
+            A[3:, 3:] = self._MA22
+            d.M[self._M_slots] += A.ravel()[self._M_flat]
             mujoco.mj_factorM(m, d)
-            # Frame terms of the generalized acceleration and of the current's rate.
-            wxv = np.array([
-                w_b[1] * v_r[2] - w_b[2] * v_r[1],
-                w_b[2] * v_r[0] - w_b[0] * v_r[2],
-                w_b[0] * v_r[1] - w_b[1] * v_r[0],
-            ])
-            f_frame = MA[:, :3] @ (wxv + R.T @ dvc)
-            f += f_frame
-            self.terms["added_mass_frame"] = f_frame
+            # M_A nu_r' = M_A T q'' - M_A[:, :3] (omega x v_r + R^T V_c'): move the known
+            # part to the right-hand side.
+            s0 = q * w - r * v + R0 * dvc[0] + R3 * dvc[1] + R6 * dvc[2]
+            s1 = r * u - p * w + R1 * dvc[0] + R4 * dvc[1] + R7 * dvc[2]
+            s2 = p * v - q * u + R2 * dvc[0] + R5 * dvc[1] + R8 * dvc[2]
+            f_frame = (self._MA_lin @ (s0, s1, s2)).tolist()
+            f = [a + b for a, b in zip(f, f_frame)]
+            terms["added_mass_frame"] = f_frame
         if sw.added_mass_coriolis:
-            f_ca = hydro.added_mass_coriolis_force(MA, nu_r)
-            f += f_ca
-            self.terms["added_mass_coriolis"] = f_ca
+            f_ca = hydro.added_mass_coriolis_force(c.added_mass, nu_r).tolist()
+            f = [a + b for a, b in zip(f, f_ca)]
+            terms["added_mass_coriolis"] = f_ca
         if sw.drag or sw.lift:
             f_v = hull_wrench(c, nu_r, drag=sw.drag, lift=sw.lift)
-            f += f_v
-            self.terms["hull_viscous"] = f_v
+            f = [a + b for a, b in zip(f, f_v)]
+            terms["hull_viscous"] = f_v
         if sw.restoring:
-            # Buoyancy rho g V up (world) at the centre of buoyancy.
-            fb = R.T @ np.array([0.0, 0.0, c.rho * c.gravity * c.volume])
-            r = c.cob
-            tb = np.array([r[1] * fb[2] - r[2] * fb[1], r[2] * fb[0] - r[0] * fb[2],
-                           r[0] * fb[1] - r[1] * fb[0]])
-            f_b = np.concatenate([fb, tb])
-            f += f_b
-            self.terms["buoyancy"] = f_b
+            # Buoyancy rho g V up (world) at the centre of buoyancy: R^T e_z B.
+            B = self._buoyancy
+            fb0, fb1, fb2 = B * R6, B * R7, B * R8
+            r0, r1, r2 = c.cob
+            f_b = [fb0, fb1, fb2, r1 * fb2 - r2 * fb1, r2 * fb0 - r0 * fb2, r0 * fb1 - r1 * fb0]
+            f = [a + b for a, b in zip(f, f_b)]
+            terms["buoyancy"] = f_b
         # Free joint: linear dofs take world forces, angular dofs body torques.
-        d.qfrc_passive[0:3] += R @ f[:3]
-        d.qfrc_passive[3:6] += f[3:]
+        X, Y, Z, K, M, Nn = f
+        qf = d.qfrc_passive
+        qf[0] += R0 * X + R1 * Y + R2 * Z
+        qf[1] += R3 * X + R4 * Y + R5 * Z
+        qf[2] += R6 * X + R7 * Y + R8 * Z
+        qf[3] += K
+        qf[4] += M
+        qf[5] += Nn
 
     def _propulsion(self, m, d, vc) -> None:
-        c, sw = self.coefficients, self.switches
-        if not (sw.propeller or sw.duct_torque or sw.duct_forces):
+        c, sw, terms = self.coefficients, self.switches, self.terms
+        if not self.has_propulsor or not (sw.propeller or sw.duct_torque or sw.duct_forces):
             return
-        axis = d.xmat[self.duct].reshape(3, 3)[:, 2].copy()  # duct axis n (world)
+        xm = d.xmat[self.duct]
+        n0, n1, n2 = float(xm[2]), float(xm[5]), float(xm[8])  # duct axis n (world)
         res = self._res
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.screw_site, res, 0)
-        u_screw = res[3:6] - vc  # screw centre relative to the water (world)
-        screw_spin = float(d.cvel[self.screw][0:3] @ axis)  # absolute, about n
-        ua = float(u_screw @ axis)
+        _, _, _, a0, a1, a2 = res.tolist()
+        w0, w1, w2 = d.cvel[self.screw][0:3].tolist()
+        screw_spin = w0 * n0 + w1 * n1 + w2 * n2  # absolute, about n
+        ua = (a0 - vc[0]) * n0 + (a1 - vc[1]) * n1 + (a2 - vc[2]) * n2
         va = c.screw.advance_speed(ua)
         thrust, torque = c.screw.thrust_torque(screw_spin / _TWO_PI, va, c.rho)
+        terms["screw_thrust"] = thrust
+        terms["screw_torque"] = torque
         if sw.propeller:
-            force = c.screw.effective_thrust(thrust) * axis
-            mujoco.mj_applyFT(m, d, force, -torque * axis, d.site_xpos[self.screw_site],
-                              self.screw, d.qfrc_passive)
-        self.terms["screw_thrust"] = thrust
-        self.terms["screw_torque"] = torque
+            t_eff = c.screw.effective_thrust(thrust)
+            mujoco.mj_applyFT(
+                m, d, np.array([t_eff * n0, t_eff * n1, t_eff * n2]),
+                np.array([-torque * n0, -torque * n1, -torque * n2]),
+                d.site_xpos[self.screw_site], self.screw, d.qfrc_passive,
+            )
+        if not (sw.duct_torque or sw.duct_forces):
+            return
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.duct_site, res, 0)
-        duct_spin = float(res[0:3] @ axis)
-        u_duct = res[3:6] - vc
+        o0, o1, o2, b0, b1, b2 = res.tolist()
         q_duct = 0.0
         if sw.duct_torque:
-            vx = disk_axial_flow(thrust if sw.propeller else 0.0, va, c.rho, c.screw_disk_area)
-            q_duct = duct_fin_torque(c, torque if sw.propeller else 0.0, vx, duct_spin)
-        f_duct = ring_wing_force(c, axis, u_duct) if sw.duct_forces else np.zeros(3)
-        if sw.duct_torque or sw.duct_forces:
-            mujoco.mj_applyFT(m, d, f_duct, q_duct * axis, d.site_xpos[self.duct_site],
-                              self.duct, d.qfrc_passive)
-        self.terms["duct_torque"] = q_duct
-        self.terms["duct_force"] = f_duct
+            thrust_in = thrust if sw.propeller else 0.0
+            vx = disk_axial_flow(thrust_in, va, c.rho, c.screw_disk_area)
+            q_duct = duct_fin_torque(
+                c, torque if sw.propeller else 0.0, vx, o0 * n0 + o1 * n1 + o2 * n2
+            )
+        if sw.duct_forces:
+            f_duct = ring_wing_force(c, (n0, n1, n2), (b0 - vc[0], b1 - vc[1], b2 - vc[2]))
+        else:
+            f_duct = [0.0, 0.0, 0.0]
+        mujoco.mj_applyFT(
+            m, d, np.array(f_duct), np.array([q_duct * n0, q_duct * n1, q_duct * n2]),
+            d.site_xpos[self.duct_site], self.duct, d.qfrc_passive,
+        )
+        terms["duct_torque"] = q_duct
+        terms["duct_force"] = f_duct
 
 
 def hull_velocity_body(d: mujoco.MjData, hull: int) -> np.ndarray:

@@ -107,7 +107,9 @@ class Simulator:
         if environment is not None:
             from auv_mj.hydrodynamics import HydroHook
 
-            self.hydro = HydroHook(self, environment)
+            self.hydro = HydroHook(
+                self.model, self.params, environment, geometry=self.geometry
+            )
             self.add_hook(self.hydro)
         self.reset()
 

@@ -101,13 +101,18 @@ def _hinge(body, name: str, axis, armature: float = 0.0):
     return j
 
 
-def build_spec(params: VehicleParams | None = None, *, clamped: bool = False) -> mujoco.MjSpec:
+def build_spec(
+    params: VehicleParams | None = None, *, clamped: bool = False, hull_only: bool = False
+) -> mujoco.MjSpec:
     """Build the vehicle's ``MjSpec`` from its parameters.
 
     Args:
         params: vehicle parameters; the bundled default when None.
         clamped: if True the hull is fixed to the world (a test bench, as in the
             paper's section 6) instead of floating on a free joint.
+        hull_only: the hull alone as one rigid body carrying the whole vehicle's mass
+            at the vehicle's centre of gravity (no wrist, duct or screw): for studies
+            and tests of the hull hydrodynamics.
 
     Returns:
         An ``MjSpec`` with its mesh assets attached; ``spec.compile()`` works directly.
@@ -147,7 +152,7 @@ def build_spec(params: VehicleParams | None = None, *, clamped: bool = False) ->
         spec.add_mesh(name=name, file=f"{name}.stl")
 
     hull_depth = -p.simulation.home_depth
-    hull_geo = geo.bodies[N.HULL]
+    hull_geo = geo.hull_alone() if hull_only else geo.bodies[N.HULL]
     if clamped:
         hull = _add_body(spec.worldbody, hull_geo, visual, pos=[0.0, 0.0, hull_depth])
     else:
@@ -161,6 +166,10 @@ def build_spec(params: VehicleParams | None = None, *, clamped: bool = False) ->
     hull.add_site(name=N.IMU, pos=[0.0, 0.0, 0.0], size=[0.01, 0, 0], group=4)
     q_w = _quat(R_BODY_WRIST)
     hull.add_site(name=N.WRIST_CENTRE, pos=geo.centre, quat=q_w, size=[0.01, 0, 0], group=4)
+    if hull_only:
+        model = spec.compile()
+        spec.add_key(name=N.HOME, qpos=model.qpos0.copy())
+        return spec
 
     wrist = geo.wrist
     theta0 = wrist.home_theta()

@@ -1,0 +1,286 @@
+"""Hydrodynamics in the step (issue #3), each against something independent.
+
+Most checks use the hull alone (``build_spec(hull_only=True)``: one rigid body with the
+whole vehicle's mass) with the centre of gravity moved onto the centre of buoyancy, so
+that rigid-body and added-mass inertia share a centre and the analytic results are
+exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from auv_mj import hooks
+from auv_mj.environment import Current, Environment, HydroSwitches
+from auv_mj.geometry import VehicleGeometry
+from auv_mj.hydrodynamics import HydroHook, PlantCoefficients
+from auv_mj.mjcf.build import build_spec
+from auv_mj.params import default_params, with_overrides
+from auv_mj.rotations import rot_x, rot_z
+
+IDEAL = Environment(switches=HydroSwitches.ideal_fluid())
+
+
+class HullAlone:
+    """A hull-only model with the hydro hook registered; G on B unless told."""
+
+    def __init__(self, env=IDEAL, overrides=None, added_mass=None):
+        base = {"hull.cg_below_cb": 0.0}
+        base.update(overrides or {})
+        self.params = with_overrides(default_params(), base)
+        self.model = build_spec(self.params, hull_only=True).compile()
+        self.data = mujoco.MjData(self.model)
+        self.hook = HydroHook(self.model, self.params, env, added_mass=added_mass)
+        hooks.register(self.model, self.hook)
+        hooks.track(self.data)
+        mujoco.mj_forward(self.model, self.data)
+
+    def close(self):
+        hooks.unregister(self.model)
+        hooks.untrack(self.data)
+
+    @property
+    def R(self):
+        return self.data.xmat[1].reshape(3, 3).copy()
+
+    def nu(self):
+        """Body-frame velocity of the hull origin [u v w p q r]."""
+        return np.concatenate([self.R.T @ self.data.qvel[:3], self.data.qvel[3:6]])
+
+    def set_pose(self, R, nu=None):
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, R.ravel())
+        self.data.qpos[3:7] = q
+        if nu is not None:
+            self.data.qvel[:3] = R @ nu[:3]
+            self.data.qvel[3:6] = nu[3:]
+        mujoco.mj_forward(self.model, self.data)
+
+    def rigid_mass_matrix(self):
+        """M_RB about the hull origin, body axes, from the model's mass properties."""
+        m, c = self.model.body_mass[1], self.model.body_ipos[1]
+        Rq = np.zeros(9)
+        mujoco.mju_quat2Mat(Rq, self.model.body_iquat[1])
+        Rq = Rq.reshape(3, 3)
+        I_G = Rq @ np.diag(self.model.body_inertia[1]) @ Rq.T
+        S = np.array([[0, -c[2], c[1]], [c[2], 0, -c[0]], [-c[1], c[0], 0]])
+        M = np.zeros((6, 6))
+        M[:3, :3] = m * np.eye(3)
+        M[:3, 3:] = -m * S
+        M[3:, :3] = m * S
+        M[3:, 3:] = I_G - m * S @ S
+        return M
+
+
+@pytest.fixture
+def hull_alone():
+    made = []
+
+    def make(**kw):
+        h = HullAlone(**kw)
+        made.append(h)
+        return h
+
+    yield make
+    for h in made:
+        h.close()
+
+
+# ---------------------------------------------------------------------------------------
+# Added mass inside the mass matrix
+# ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("dt", [1e-3, 5e-3])
+@pytest.mark.parametrize("attitude", ["level", "yaw30_roll30"])
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_body_force_gives_F_over_m_plus_added_mass(hull_alone, dt, attitude, axis):
+    h = hull_alone(overrides={"simulation.timestep": dt})
+    R = np.eye(3) if attitude == "level" else rot_z(math.radians(30)) @ rot_x(math.radians(30))
+    h.set_pose(R)
+    F = 20.0
+    e = np.zeros(3)
+    e[axis] = 1.0
+    # Force at the centre of mass (= centre of buoyancy here), along a body axis.
+    h.data.xfrc_applied[1, :3] = R @ (F * e)
+    m = h.model.body_mass[1]
+    # Imlay's spheroid about the CB: diag entries are the added masses along each axis.
+    geo = VehicleGeometry.from_params(h.params)
+    a = h.params.hull.length / 2
+    b = math.sqrt(geo.hull_volume / (4 / 3 * math.pi * a))
+    from auv_mj.hydro import imlay_added_mass
+
+    ma = imlay_added_mass(a, b, h.params.water.density * geo.hull_volume)[axis, axis]
+    T = 0.5
+    for _ in range(int(round(T / dt))):
+        mujoco.mj_step(h.model, h.data)
+    v = h.nu()
+    expected = F * T / (m + ma)
+    assert v[axis] == pytest.approx(expected, rel=1e-3)  # issue #3: within 0.1 %
+    others = np.delete(v, axis)
+    assert np.all(np.abs(others) < 1e-6 * expected)
+    assert ma > 0.25 * m if axis else ma < 0.05 * m  # slender: sway/heave added mass large
+
+
+def test_any_symmetric_added_mass_enters_the_mass_matrix(hull_alone):
+    """With an arbitrary SPD 6x6 M_A, the first-step acceleration solves
+    (M_RB + M_A) nu' = f, assembled independently."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 6))
+    MA = A @ A.T + np.diag([5, 190, 190, 1, 30, 30])  # sway/heave 1.5x the body mass
+    h = hull_alone(added_mass=MA, env=Environment(switches=HydroSwitches(
+        added_mass_coriolis=False, drag=False, lift=False, restoring=False,
+        propeller=False, duct_torque=False, duct_forces=False)))
+    f = np.array([3.0, -5.0, 2.0, 0.4, -0.7, 0.2])  # body-frame wrench about the origin
+    h.data.qfrc_applied[:6] = f  # level pose: world = body axes
+    mujoco.mj_forward(h.model, h.data)
+    expected = np.linalg.solve(h.rigid_mass_matrix() + MA, f)
+    assert np.allclose(h.data.qacc[:6], expected, rtol=1e-10, atol=1e-12)
+
+
+def test_added_mass_one_and_a_half_times_the_body_mass_is_stable(hull_alone):
+    m = default_params()  # noqa: F841 (documentation of intent)
+    h0 = hull_alone()
+    mass = h0.model.body_mass[1]
+    # 1.5 m in sway, centred on the CB (= CoM): move to the origin with H(r).
+    cob = h0.hook.coefficients.cob
+    MA_b = np.diag([1.0, 1.5 * mass, 1.5 * mass, 0.0, 40.0, 40.0])
+    H = np.eye(6)
+    H[:3, 3:] = -np.array([[0, -cob[2], cob[1]], [cob[2], 0, -cob[0]], [-cob[1], cob[0], 0]])
+    h = hull_alone(added_mass=H.T @ MA_b @ H)
+    h.data.xfrc_applied[1, :3] = [0.0, 10.0, 0.0]
+    accel = []
+    for _ in range(2000):
+        mujoco.mj_step(h.model, h.data)
+        accel.append(h.data.qacc[1])
+    accel = np.array(accel)
+    # A lagged added-mass force oscillates with period 2 and diverges at this ratio
+    # (mujoco-notes.md 3c); in the mass matrix the acceleration is constant.
+    assert np.allclose(accel, 10.0 / (2.5 * mass), rtol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------
+# Ideal fluid: Kirchhoff's equations conserve energy and impulse; the Munk moment
+# ---------------------------------------------------------------------------------------
+def test_ideal_fluid_tumbling_conserves_energy_and_impulse(hull_alone):
+    h = hull_alone(overrides={"simulation.timestep": 2e-3})
+    M = h.rigid_mass_matrix() + h.hook.coefficients.added_mass
+    h.set_pose(np.eye(3), np.array([1.0, 0.3, 0.2, 0.2, 0.1, 0.5]))
+
+    def invariants():
+        nu = h.nu()
+        impulse = M @ nu
+        return 0.5 * nu @ impulse, h.R @ impulse[:3]
+
+    E0, P0 = invariants()
+    worst_E = worst_P = 0.0
+    for k in range(int(30.0 / h.model.opt.timestep)):
+        mujoco.mj_step(h.model, h.data)
+        if k % 50 == 0:
+            E, P = invariants()
+            worst_E = max(worst_E, abs(E - E0) / E0)
+            worst_P = max(worst_P, np.linalg.norm(P - P0) / np.linalg.norm(P0))
+    # Issue #3: within 1e-3 over 30 s (RK4 at 2 ms keeps both near 1e-8).
+    assert worst_E < 1e-3 and worst_P < 1e-3
+    assert np.abs(h.data.qvel[3:6]).max() > 0.1  # it really tumbled
+
+
+def test_munk_moment_turns_the_hull_broadside_at_the_analytic_rate(hull_alone):
+    h = hull_alone()
+    u, w = 1.0, 0.1
+    h.set_pose(np.eye(3), np.array([u, 0.0, w, 0.0, 0.0, 0.0]))
+    c = h.hook.coefficients
+    geo = VehicleGeometry.from_params(h.params)
+    a = h.params.hull.length / 2
+    b = math.sqrt(geo.hull_volume / (4 / 3 * math.pi * a))
+    from auv_mj.hydro import imlay_added_mass
+
+    MA_cb = imlay_added_mass(a, b, h.params.water.density * geo.hull_volume)
+    munk = (MA_cb[2, 2] - MA_cb[0, 0]) * u * w  # N m about +y (FLU), Fossen 2021 eq. 6.55
+    # About the CoM (= CB) rotation and translation decouple; the frozen wrist leaves
+    # small products of inertia, so solve with the full 3x3 rotational inertia.
+    m, com = h.model.body_mass[1], h.model.body_ipos[1]
+    S = np.array([[0, -com[2], com[1]], [com[2], 0, -com[0]], [-com[1], com[0], 0]])
+    I_G = h.rigid_mass_matrix()[3:, 3:] + m * S @ S
+    expected = np.linalg.solve(I_G + MA_cb[3:, 3:], [0.0, munk, 0.0])
+    assert np.allclose(h.data.qacc[3:6], expected, rtol=1e-9, atol=1e-12)
+    assert expected[1] > 0  # nose down while the flow comes from below: |alpha| grows
+    assert c.added_mass[2, 2] > c.added_mass[0, 0]
+    # Destabilizing: the angle of attack grows.
+    alpha0 = math.atan2(w, u)
+    for _ in range(500):
+        mujoco.mj_step(h.model, h.data)
+    nu = h.nu()
+    assert math.atan2(nu[2], nu[0]) > alpha0 + 0.01
+
+
+# ---------------------------------------------------------------------------------------
+# Currents: everything sees the relative velocity
+# ---------------------------------------------------------------------------------------
+def test_vehicle_at_the_current_velocity_feels_no_force(hull_alone):
+    current = Current(velocity=(0.4, -0.3, 0.0))
+    h = hull_alone(env=Environment(current=current), overrides={"hull.cg_below_cb": 0.02})
+    h.data.qvel[:3] = current.velocity
+    mujoco.mj_forward(h.model, h.data)
+    for _ in range(200):
+        mujoco.mj_step(h.model, h.data)
+    assert np.allclose(h.data.qvel[:3], current.velocity, atol=1e-9)
+    assert np.allclose(h.data.qvel[3:6], 0.0, atol=1e-9)
+
+
+def test_drag_depends_only_on_the_relative_velocity(hull_alone):
+    still = hull_alone(env=Environment())
+    flowing = hull_alone(env=Environment(current=Current(velocity=(-0.8, 0.2, 0.1))))
+    nu_rel = np.array([1.2, -0.15, 0.05, 0.1, 0.05, -0.08])
+    still.set_pose(np.eye(3), nu_rel)
+    flowing.set_pose(np.eye(3), nu_rel + np.r_[-0.8, 0.2, 0.1, 0, 0, 0])
+    assert np.allclose(still.hook.terms["hull_viscous"], flowing.hook.terms["hull_viscous"],
+                       rtol=1e-12, atol=1e-12)
+
+
+def test_drifting_vehicle_approaches_the_current_speed(hull_alone):
+    current = Current(velocity=(0.0, 0.5, 0.0))  # broadside current
+    h = hull_alone(env=Environment(current=current), overrides={"simulation.timestep": 4e-3})
+    rel = []
+    for k in range(int(60 / 4e-3)):
+        mujoco.mj_step(h.model, h.data)
+        if k % 250 == 0:
+            rel.append(np.linalg.norm(h.data.qvel[:3] - current.velocity))
+    rel = np.array(rel)
+    assert np.all(np.diff(rel) <= 1e-9)  # the relative speed only falls
+    # Quadratic crossflow drag: the lag decays like 1/t; after 60 s under 3 % remains.
+    assert rel[-1] < 0.03 * 0.5
+
+
+# ---------------------------------------------------------------------------------------
+# Restoring forces
+# ---------------------------------------------------------------------------------------
+def test_neutral_vehicle_hovers_and_b_above_g_rights_it(hull_alone):
+    h = hull_alone(env=Environment(), overrides={"hull.cg_below_cb": 0.02})
+    phi = math.radians(10)
+    h.set_pose(rot_x(phi))
+    m = h.model.body_mass[1]
+    W = m * h.params.water.gravity
+    r_G = h.model.body_ipos[1]
+    r_B = h.hook.coefficients.cob
+    up = np.array([0.0, math.sin(phi), math.cos(phi)])  # world z in body axes
+    # Weight at G and buoyancy (mesh volume) at B: a pure couple when neutral.
+    B = h.params.water.density * h.params.water.gravity * h.hook.coefficients.volume
+    assert B == pytest.approx(W, rel=1e-12)
+    f = np.concatenate([(B - W) * up, np.cross(r_G, -W * up) + np.cross(r_B, B * up)])
+    expected = np.linalg.solve(h.rigid_mass_matrix() + h.hook.coefficients.added_mass, f)
+    nu_dot = np.concatenate([h.R.T @ h.data.qacc[:3], h.data.qacc[3:6]])
+    assert np.allclose(nu_dot, expected, rtol=1e-9, atol=1e-12)
+    assert nu_dot[3] < 0  # B above G rights the hull: the roll acceleration opposes phi
+
+
+def test_plant_coefficients_are_derived_from_the_parameters(params):
+    c = PlantCoefficients.from_params(params)
+    geo = VehicleGeometry.from_params(params)
+    assert c.volume == geo.hull_volume
+    assert np.allclose(c.cob, geo.centre_of_buoyancy)
+    assert np.allclose(c.added_mass, c.added_mass.T)
+    assert c.strip_x[0] == pytest.approx(-params.hull.length / 2)
+    assert c.strip_x[-1] == pytest.approx(params.hull.length / 2)
