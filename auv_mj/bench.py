@@ -4,13 +4,23 @@ This is the exercise used by the closure tests and ``benchmarks/closure.py``: th
 axis cones at a given tilt and frequency while the duct spins about its own axis and
 the screw turns, everything eased in over the first second (a step start excites the
 loops; ``mujoco-notes.md`` section 4). The actuators follow the inverse kinematics
-through a stiff PD on the motor torque with rate feed-forward. It is not the paper's
-servo (that is the servo-control work, with Table I's motor and lead corrector); it
-only has to move the mechanism hard enough to load its loop closures.
+through a stiff joint PD with rate feed-forward whose torque is turned into motor
+voltage (:class:`JointPD`, also the scenario runner's stand-in drive). It is not the
+paper's servo (that is :mod:`auv_mj.servo`, with Table I's lead corrector); it only
+has to move the mechanism hard enough to load its loop closures.
+
+The wrist motors are voltage-driven ``dcmotor`` actuators (:mod:`auv_mj.mjcf.servo`).
+The coning exercise asks more of them than the vehicle's amplifier gives: peak joint
+accelerations of about 80 rad/s^2 at up to 10 rad/s on the 1 kg m^2 reflected rotor
+inertia need about 42 A and 30 V, against the 15 A and 24 V of ``[servo]``. So
+:func:`run_coning` drives the wrist through a bench amplifier (:data:`BENCH_AMPLIFIER`,
+48 V and 60 A), raising the wrist motors' voltage and torque limits in the model for
+the run and restoring them afterwards.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -19,7 +29,10 @@ import numpy as np
 from auv_mj import wrist as wk
 from auv_mj.sim import Simulator
 
-__all__ = ["ConingMotion", "ClosureRun", "run_coning"]
+__all__ = ["ConingMotion", "ClosureRun", "JointPD", "run_coning", "BENCH_AMPLIFIER"]
+
+BENCH_AMPLIFIER = (48.0, 60.0)
+"""Supply voltage (V) and current limit (A) of :func:`run_coning`'s amplifier."""
 
 
 def _ease(t: float, duration: float) -> float:
@@ -77,6 +90,87 @@ class ClosureRun:
     steps: int
 
 
+class JointPD:
+    """Stiff PD on the three actuated wrist joints, delivered as motor voltage.
+
+    Natural frequency ``bandwidth_hz`` and critical damping, sized on the reflected
+    rotor inertia J_a i_r^2 (kg m^2 at the joint). The joint torque tau becomes the
+    current i* = tau / (i_r K_m), clamped to the amplifier's current limit, and the
+    voltage V = R_a i* + K_w i_r w, the steady-state drive law of a torque-mode
+    amplifier (the one MuJoCo's ``dcmotor`` controller uses), clamped to its supply;
+    the current then follows i* with the electrical time constant L/R_a = 10 ms. A
+    stand-in for the paper's servo (:mod:`auv_mj.servo`), used by the bench and by the
+    scenario runner's :class:`auv_mj.runner.WristDrive`.
+
+    Args:
+        sim: the simulator whose wrist motors it drives.
+        bandwidth_hz: closed-loop natural frequency (Hz).
+        amplifier: supply voltage (V) and current limit (A); ``[servo]``'s when None.
+    """
+
+    def __init__(
+        self,
+        sim: Simulator,
+        bandwidth_hz: float = 20.0,
+        amplifier: tuple[float, float] | None = None,
+    ):
+        s = sim.params.servo
+        inertia = s.rotor_inertia * s.gear_ratio**2  # kg m^2 at the joint
+        wn = 2 * math.pi * bandwidth_hz
+        self.sim = sim
+        self.bandwidth_hz = float(bandwidth_hz)
+        self.kp = inertia * wn**2  # N m/rad at the joint
+        self.kd = 2 * inertia * wn  # N m s/rad at the joint
+        self.gear_ratio = s.gear_ratio
+        self.supply_voltage, self.current_limit = amplifier or (
+            s.supply_voltage, s.current_limit
+        )
+        self._amps_per_nm = 1.0 / (s.gear_ratio * s.torque_constant)  # A per joint N m
+        self._resistance = s.resistance
+        self._emf = s.back_emf_constant * s.gear_ratio  # V per joint rad/s
+        ctrladr = sim.model.actuator_ctrladr[sim.wrist_motor_ids]
+        self._ctrl = np.asarray(ctrladr, dtype=int)
+
+    def apply(self, theta_ref: np.ndarray, rate_ref: np.ndarray) -> np.ndarray:
+        """Write the motor voltages for this reference into ``data.ctrl``.
+
+        Args:
+            theta_ref: actuator angle references (rad).
+            rate_ref: actuator rate references (rad/s), the feed-forward.
+
+        Returns:
+            The tracking error ``theta_ref - theta`` (rad) the voltages came from.
+        """
+        sim = self.sim
+        err = theta_ref - sim.wrist_angles
+        rate = sim.wrist_rates
+        tau = self.kp * err + self.kd * (rate_ref - rate)  # N m at the joint
+        i = np.clip(tau * self._amps_per_nm, -self.current_limit, self.current_limit)
+        v = self._resistance * i + self._emf * rate
+        vs = self.supply_voltage
+        sim.data.ctrl[self._ctrl] = np.clip(v, -vs, vs)
+        return err
+
+
+@contextlib.contextmanager
+def _amplifier_limits(sim: Simulator, amplifier: tuple[float, float] | None):
+    """Temporarily set the wrist motors' voltage range and torque clamp (V, A)."""
+    if amplifier is None:
+        yield
+        return
+    m = sim.model
+    ids = sim.wrist_motor_ids
+    saved = m.actuator_ctrlrange[ids].copy(), m.actuator_forcerange[ids].copy()
+    volts, amps = amplifier
+    torque = amps * sim.params.servo.torque_constant  # rotor side, as dcmotor does
+    try:
+        m.actuator_ctrlrange[ids] = [-volts, volts]
+        m.actuator_forcerange[ids] = [-torque, torque]
+        yield
+    finally:
+        m.actuator_ctrlrange[ids], m.actuator_forcerange[ids] = saved
+
+
 def run_coning(
     sim: Simulator,
     motion: ConingMotion,
@@ -84,35 +178,42 @@ def run_coning(
     *,
     bandwidth_hz: float = 20.0,
     sample_every: int = 5,
+    amplifier: tuple[float, float] | None = BENCH_AMPLIFIER,
 ) -> ClosureRun:
     """Drive ``sim`` along ``motion`` for ``duration`` s and record the closure errors.
 
-    The drive is a PD on the actuated joints with natural frequency ``bandwidth_hz``
-    and critical damping, sized on the reflected rotor inertia J_a i_r^2, applied as
-    motor torque (ctrl = joint torque / i_r).
+    The drive is :class:`JointPD` with natural frequency ``bandwidth_hz``, updated
+    every physics step with the reference for the end of that step.
+
+    Args:
+        sim: the simulator.
+        motion: the reference motion.
+        duration: run time (s).
+        bandwidth_hz: the PD's natural frequency (Hz).
+        sample_every: closure errors are sampled every this many steps.
+        amplifier: supply voltage (V) and current limit (A) of the drive and of the
+            model's wrist motors during the run (restored afterwards); None keeps
+            the vehicle's ``[servo]`` limits, which the default motion exceeds.
     """
-    s = sim.params.servo
-    inertia = s.rotor_inertia * s.gear_ratio**2  # kg m^2 at the joint
-    wn = 2 * math.pi * bandwidth_hz
-    kp, kd = inertia * wn**2, 2 * inertia * wn
+    pd = JointPD(sim, bandwidth_hz, amplifier)
     dt = sim.timestep
     d = sim.data
     prev = sim.wrist.ik(motion.orientation(d.time), prev=sim.wrist_angles)
     worst = np.zeros(3)
     track = 0.0
     n = int(round(duration / dt))
-    for k in range(n):
-        t = d.time + dt  # target for the end of this step
-        theta = sim.wrist.ik(motion.orientation(t), prev=prev)
-        rate = (theta - prev) / dt
-        prev = theta
-        err = theta - sim.wrist_angles
-        d.ctrl[sim.wrist_motor_ids] = (kp * err + kd * (rate - sim.wrist_rates)) / s.gear_ratio
-        d.ctrl[sim.screw_motor_id] = motion.screw_speed(t)
-        sim.step()
-        if k % sample_every == 0:
-            worst = np.maximum(worst, sim.closure_angles())
-            track = max(track, float(np.abs(err).max()))
+    with _amplifier_limits(sim, amplifier):
+        for k in range(n):
+            t = d.time + dt  # target for the end of this step
+            theta = sim.wrist.ik(motion.orientation(t), prev=prev)
+            rate = (theta - prev) / dt
+            prev = theta
+            err = pd.apply(theta, rate)
+            d.ctrl[sim.screw_motor_id] = motion.screw_speed(t)
+            sim.step()
+            if k % sample_every == 0:
+                worst = np.maximum(worst, sim.closure_angles())
+                track = max(track, float(np.abs(err).max()))
     return ClosureRun(
         wrist_closure=float(worst[:2].max()),
         drive_closure=float(worst[2]),

@@ -1,13 +1,22 @@
 """The ``auv-mj`` command line (also ``python -m auv_mj``).
 
-Exit codes: 0 success, 1 a failed check, 2 bad input. User errors print one line on
-stderr and no traceback. This module is the only place that calls ``sys.exit``.
+Subcommands: ``run`` (scenarios, headless, one run folder each), ``check`` (validate
+scenarios without running), ``list`` (bundled scenarios), ``view`` (open a recording
+in the rerun viewer), ``build-model`` (regenerate or check the committed MJCF).
+
+Exit codes: 0 success, 1 a failed check (a failed expectation, a run that raised, a
+stale model), 2 bad input. User errors print one line on stderr and no traceback.
+This module is the only place that calls ``sys.exit``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 from auv_mj import __version__
@@ -49,6 +58,149 @@ def _build_model(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _load_all(args: argparse.Namespace, **overrides):
+    """Load every scenario argument; print every error; None if any was bad."""
+    from auv_mj.scenario import ScenarioError, load_scenario, resolve_scenario_path
+
+    loaded, bad = [], 0
+    for arg in args.scenarios:
+        try:
+            loaded.append(load_scenario(resolve_scenario_path(arg), **overrides))
+        except ScenarioError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            bad += 1
+    return None if bad else loaded
+
+
+class _Progress:
+    """A one-line progress bar on stderr, redrawn at most every 0.1 s."""
+
+    def __init__(self, name: str, duration: float, width: int = 30):
+        self.name, self.duration, self.width = name, duration, width
+        self._last = 0.0
+
+    def __call__(self, fraction: float, t: float) -> None:
+        now = time.monotonic()
+        if fraction < 1.0 and now - self._last < 0.1:
+            return
+        self._last = now
+        n = int(round(fraction * self.width))
+        bar = "#" * n + "-" * (self.width - n)
+        end = "\n" if fraction >= 1.0 else ""
+        sys.stderr.write(
+            f"\r{self.name} [{bar}] {fraction * 100:5.1f}%  t = {t:.2f}/{self.duration:g} s{end}"
+        )
+        sys.stderr.flush()
+
+
+def _run(args: argparse.Namespace) -> int:
+    from auv_mj.runner import RunError, RunFolderError, check_run_folder, run_scenario
+
+    scenarios = _load_all(
+        args, duration=args.duration, seed=args.seed,
+        rerun=False if args.no_rerun else None, report=False if args.no_report else None,
+    )
+    if scenarios is None:
+        return EXIT_BAD_INPUT
+    folders: list[Path | None] = [None] * len(scenarios)
+    if args.out:
+        out = Path(args.out)
+        if len(scenarios) == 1:
+            folders = [out]
+        else:  # --out is the parent; one sub-folder per scenario name
+            taken: dict[str, int] = {}
+            for i, sc in enumerate(scenarios):
+                taken[sc.name] = taken.get(sc.name, 0) + 1
+                suffix = f"-{taken[sc.name]}" if taken[sc.name] > 1 else ""
+                folders[i] = out / f"{sc.name}{suffix}"
+        try:
+            for folder in folders:
+                check_run_folder(folder)
+        except RunFolderError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    show_progress = sys.stderr.isatty() and not args.quiet
+    code = EXIT_OK
+    for sc, folder in zip(scenarios, folders):
+        progress = _Progress(sc.name, sc.duration_s) if show_progress else None
+        try:
+            result = run_scenario(sc, folder, runs_dir=args.runs_dir, progress=progress)
+        except RunFolderError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except RunError as exc:
+            print(f"error: {sc.path}: the run failed: {exc} (see {exc.failed_folder}/error.txt)",
+                  file=sys.stderr)
+            code = EXIT_FAILED
+            continue
+        s = result.summary
+        for warning in s["warnings"]:
+            print(f"warning: {sc.name}: {warning}", file=sys.stderr)
+        n_exp = len(s["expectations"])
+        failed = result.failed_expectations
+        status = "ok" if not failed else f"FAILED {len(failed)} of {n_exp} expectations"
+        rtf = s["real_time_factor"]
+        speed = f", {rtf:.2f}x real time" if rtf else ""
+        print(f"{sc.name}: {status} -> {result.folder}  ({sc.duration_s:g} s simulated{speed})")
+        for e in failed:
+            bounds = " and ".join(
+                f"{k} {e[k]:g}" for k in ("min", "max") if e[k] is not None
+            )
+            value = "not finite" if e["value"] is None else f"{e['value']:.6g}"
+            after = f", after {e['after_s']:g} s" if e["after_s"] else ""
+            print(f"expectation failed: {sc.name}: {e['metric']} = {value}"
+                  f" (expected {bounds}{after})", file=sys.stderr)
+        if failed:
+            code = max(code, EXIT_FAILED)
+    return code
+
+
+def _check(args: argparse.Namespace) -> int:
+    scenarios = _load_all(args)
+    if scenarios is None:
+        return EXIT_BAD_INPUT
+    for sc in scenarios:
+        print(f"{sc.path}: ok ({sc.name}: {sc.duration_s:g} s, {len(sc.mission)} commands,"
+              f" {len(sc.expect)} expectations)")
+    return EXIT_OK
+
+
+def _list(args: argparse.Namespace) -> int:
+    from auv_mj.scenario import ScenarioError, bundled_scenarios, load_scenario
+
+    files = bundled_scenarios()
+    width = max((len(f.stem) for f in files), default=0)
+    for f in files:
+        try:
+            sc = load_scenario(f)
+            text = f"{sc.description} ({sc.duration_s:g} s)"
+        except ScenarioError as exc:
+            text = f"INVALID: {exc}"
+        print(f"{f.stem:<{width}}  {text}")
+    if files:
+        print(f"\n{len(files)} scenarios in {files[0].parent}; run one with"
+              f" `auv-mj run {files[0].parent}/<name>.toml` (or just `auv-mj run <name>`)")
+    return EXIT_OK
+
+
+def _view(args: argparse.Namespace) -> int:
+    target = Path(args.target)
+    rrd = target / "recording.rrd" if target.is_dir() else target
+    if not rrd.is_file() or rrd.suffix != ".rrd":
+        what = "a run folder without recording.rrd" if target.is_dir() else "no .rrd file"
+        print(f"error: {target}: {what} (expected a run folder or an .rrd file)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    search = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
+    viewer = shutil.which("rerun", path=search)
+    if viewer is None:
+        print("error: the rerun viewer was not found (install rerun-sdk)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    subprocess.Popen([viewer, str(rrd)], start_new_session=True)
+    print(f"opened {rrd} in the rerun viewer")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="auv-mj", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"auv_mj {__version__}")
@@ -58,19 +210,72 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help="vehicle parameter file (default: models/auv/params.toml)")
     p.add_argument("--out", help="output folder (default: models/auv)")
     p.set_defaults(func=_build_model)
+
+    p = sub.add_parser("run", help="run scenarios headless; one run folder each")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                   help="scenario file (or the name of a bundled one, e.g. smoke)")
+    p.add_argument("--out", metavar="DIR",
+                   help="the run folder (absent or empty); with several scenarios, their"
+                        " parent (one sub-folder per scenario name)")
+    p.add_argument("--runs-dir", default="runs", metavar="DIR",
+                   help="parent of the default run folders <name>-<timestamp> (default: runs)")
+    p.add_argument("--duration", type=_positive_float, metavar="S",
+                   help="simulated time (s), replacing duration_s")
+    p.add_argument("--seed", type=_seed, metavar="N", help="random seed, replacing seed")
+    p.add_argument("--no-rerun", action="store_true", help="do not write recording.rrd")
+    p.add_argument("--no-report", action="store_true", help="do not write report.png")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("check", help="validate scenarios without running them")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO")
+    p.set_defaults(func=_check)
+
+    p = sub.add_parser("list", help="the bundled scenarios and their descriptions")
+    p.set_defaults(func=_list)
+
+    p = sub.add_parser("view", help="open a run's recording in the rerun viewer")
+    p.add_argument("target", metavar="RUN_OR_RRD", help="a run folder or an .rrd file")
+    p.set_defaults(func=_view)
     return parser
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (value > 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     from auv_mj.params import ParamsError
 
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # usage errors (2), --help and --version (0)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     try:
         return args.func(args)
     except ParamsError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
 
 
 def _entry() -> None:

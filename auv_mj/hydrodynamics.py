@@ -145,15 +145,14 @@ class PlantCoefficients:
         )
 
     @classmethod
-    def from_params(cls, p: VehicleParams, geo: VehicleGeometry | None = None,
-                    *, paper_torque: bool = False) -> "PlantCoefficients":
+    def from_params(cls, p: VehicleParams, geo: VehicleGeometry | None = None) -> "PlantCoefficients":
         """Derive the coefficients.
 
         Args:
-            p: vehicle parameters.
+            p: vehicle parameters. ``[screw] torque_model = "paper"`` uses the paper's
+                constant K_Q (0.015) instead of the B-series torque polynomial (thrust
+                stays B-series).
             geo: their geometry (built if None).
-            paper_torque: use the paper's constant K_Q (0.015) instead of the B-series
-                torque polynomial (thrust stays B-series).
         """
         geo = geo or VehicleGeometry.from_params(p)
         h, hy, rho = p.hull, p.hydro, p.water.density
@@ -186,7 +185,7 @@ class PlantCoefficients:
             blades=s.blades,
             wake_fraction=s.wake_fraction,
             thrust_deduction=s.thrust_deduction,
-            kq_constant=s.paper_torque_coefficient if paper_torque else None,
+            kq_constant=s.paper_torque_coefficient if s.torque_model == "paper" else None,
         )
         d = p.duct
         R_d, r_h = d.inner_diameter / 2, d.hub_diameter / 2
@@ -379,7 +378,9 @@ class HydroHook:
         geometry: the vehicle geometry (built from ``params`` if None).
         added_mass: a symmetric (6, 6) body-frame added-mass matrix about the hull
             origin, replacing Imlay's spheroid.
-        paper_torque: use the paper's constant K_Q for the screw torque.
+        native: run the compiled implementation (:mod:`auv_mj.hydro_native`) of the
+            same computation: None (default) when it is available, True always (raise
+            if it cannot be built), False never (this module's Python, the reference).
 
     Attributes:
         coefficients: the :class:`PlantCoefficients`.
@@ -396,13 +397,13 @@ class HydroHook:
         *,
         geometry: VehicleGeometry | None = None,
         added_mass: np.ndarray | None = None,
-        paper_torque: bool = False,
+        native: bool | None = None,
     ):
         m = model
         self.environment = environment
         self.switches = environment.switches
         self.current = environment.current
-        c = PlantCoefficients.from_params(params, geometry, paper_torque=paper_torque)
+        c = PlantCoefficients.from_params(params, geometry)
         if added_mass is not None:
             MA = np.asarray(added_mass, dtype=float)
             if MA.shape != (6, 6) or not np.allclose(MA, MA.T, atol=1e-12 * np.abs(MA).max()):
@@ -436,9 +437,138 @@ class HydroHook:
         self._res = np.zeros(6)
         self._still = not self.switches.current or self.current == type(self.current)()
         self._buoyancy = c.rho * c.gravity * c.volume
-        self.terms: dict[str, object] = {}
+        self._terms: dict[str, object] = {}
         if not self.switches.restoring:
             m.opt.gravity[:] = 0.0  # this simulator's own model; weight and buoyancy off
+        self._native, self._native_model = None, m  # [native]
+        self.use_native(native)
+
+    # ---- [native] the compiled implementation (auv_mj/_hydro_c/hydro.c) --------------
+    @property
+    def native(self) -> bool:
+        """[native] Whether ``__call__`` runs the compiled implementation."""
+        return self._native is not None
+
+    def use_native(self, native: bool | None = True) -> bool:
+        """[native] Switch ``__call__`` to the compiled implementation, or back.
+
+        Args:
+            native: True: compiled (raises :class:`auv_mj.hydro_native.NativeUnavailable`
+                if it cannot be built or ``AUV_MJ_NO_NATIVE`` is set); None: compiled if
+                available (one warning per process if it is not); False: Python.
+
+        Returns:
+            Whether the compiled implementation is now in use. It runs on the
+            parameters packed now (:meth:`pack`).
+        """
+        from auv_mj import hydro_native
+
+        self._native = None
+        if native is not False:
+            prm, iprm = self.pack()
+            self._native = hydro_native.native_for(
+                prm, iprm, required=native is True, model=self._native_model
+            )
+            if self._native is not None:
+                lay = hydro_native.layout().terms
+                self._calls_slot = lay["CALLS"][0]
+                self._term_slots = tuple(
+                    (key, *lay[key.upper()]) for key in self._term_keys()
+                )
+        return self._native is not None
+
+    def _term_keys(self) -> list[str]:
+        """[native] The keys the Python path fills in ``terms`` (fixed by the switches)."""
+        sw, keys = self.switches, []
+        if not self.clamped:
+            keys += [k for k, on in (
+                ("added_mass_frame", sw.added_mass),
+                ("added_mass_coriolis", sw.added_mass_coriolis),
+                ("hull_viscous", sw.drag or sw.lift),
+                ("buoyancy", sw.restoring),
+            ) if on]
+        if self.has_propulsor and (sw.propeller or sw.duct_torque or sw.duct_forces):
+            keys += ["screw_thrust", "screw_torque"]
+            if sw.duct_torque or sw.duct_forces:
+                keys += ["duct_torque", "duct_force"]
+        return keys
+
+    @property
+    def terms(self) -> dict:
+        """The last computed terms (see the class docstring). [native]: built from the
+        compiled hook's raw array on access, so that a call stays cheap."""
+        if self._native is None:
+            return self._terms
+        raw = self._native.terms
+        if raw[self._calls_slot] == 0.0:
+            return {}
+        return {
+            key: float(raw[o]) if n == 1 else raw[o:o + n].tolist()
+            for key, o, n in self._term_slots
+        }
+
+    def pack(self) -> tuple[np.ndarray, np.ndarray]:
+        """[native] This hook's parameters as the flat arrays of the compiled hook:
+        ``prm`` (float64) and ``iprm`` (int32), laid out as ``_hydro_c/layout.h`` says."""
+        import inspect
+
+        from auv_mj import hydro_native
+
+        c, sw, cur, s = self.coefficients, self.switches, self.current, self.coefficients.screw
+        f = c.length / c.diameter
+        re_min = inspect.signature(hydro.hoerner_axial_cd).parameters["re_min"].default
+        MA = c.added_mass
+        values = {
+            "RHO": c.rho, "NU_WATER": c.nu_water, "BUOYANCY": self._buoyancy, "COB": c.cob,
+            "MA": MA, "MA_SYM": MA + MA.T,
+            # hydro.hoerner_axial_cd: Cf(Re) times this form factor (same expression)
+            "LENGTH": c.length, "RE_MIN": re_min,
+            "HOERNER_FORM": 3.0 * f + 4.5 / math.sqrt(f) + 21.0 / (f * f),
+            "FRONTAL_AREA": c.frontal_area, "ROLL_K": c.roll_k,
+            "BASE_AREA": c.base_area, "STERN_X": c.stern_x,
+            # BSeriesScrew.thrust_torque and its precomputed four-quadrant join
+            "SCREW_D": s.diameter, "J_MAX": s.j_max,
+            "KT_POLY": s._kt_poly, "KQ_POLY": s._kq_poly,
+            "KT_CONST": 0.0 if s.kt_constant is None else float(s.kt_constant),
+            "KQ_CONST": 0.0 if s.kq_constant is None else float(s.kq_constant),
+            "ONE_MINUS_W": 1.0 - s.wake_fraction, "ONE_MINUS_T": 1.0 - s.thrust_deduction,
+            "BETA_MAX": s._beta_max, "S0": s._s0, "D1": s._d1,
+            "FQ_RE": s._fq_matrix.real, "FQ_IM": s._fq_matrix.imag,
+            # duct_fin_torque, disk_axial_flow, ring_wing_force
+            "DISK_AREA": c.screw_disk_area, "FIN_COUNT": c.fin_count,
+            "FIN_PITCH": c.fin_pitch, "FIN_LIFT_SLOPE": c.fin_lift_slope,
+            "FIN_STALL": c.fin_stall, "FIN_CD0": c.fin_cd0, "FLAT_PLATE_CN": c.flat_plate_cn,
+            "HALF_RHO_CHORD": 0.5 * c.rho * c.fin_chord, "DUCT_RADIUS": c.duct_radius,
+            "ANNULUS": c.duct_radius**2 - c.hub_radius**2,
+            "SKIN_K_OVER_R": c.duct_skin_k / c.duct_radius,
+            "DUCT_REF_AREA": c.duct_ref_area, "DUCT_LIFT_SLOPE": c.duct_lift_slope,
+            "DUCT_DRAG_K": c.duct_drag_k,
+            # environment.Current
+            "CUR_VEL": cur.velocity, "CUR_SHEAR": cur.shear,
+            "CUR_AMP": cur.amplitude, "CUR_PERIOD": cur.period,
+        }
+        if not self.clamped:
+            ii, jj = np.tril_indices(6)  # rows 0..5, columns 0..row, as hydro.c walks
+            if not np.array_equal(self._M_flat, ii * 6 + jj):
+                raise RuntimeError("unexpected order of the hull's CSR slots")
+            slots = self._M_slots
+        else:
+            slots = np.zeros(21, dtype=int)
+        ints = {
+            "HULL": self.hull, "SCREW": self.screw, "DUCT": self.duct,
+            "SCREW_SITE": self.screw_site, "DUCT_SITE": self.duct_site,
+            "CLAMPED": self.clamped, "HAS_PROPULSOR": self.has_propulsor, "STILL": self._still,
+            "SW_ADDED_MASS": sw.added_mass, "SW_ADDED_MASS_CORIOLIS": sw.added_mass_coriolis,
+            "SW_DRAG": sw.drag, "SW_LIFT": sw.lift, "SW_RESTORING": sw.restoring,
+            "SW_PROPELLER": sw.propeller, "SW_DUCT_TORQUE": sw.duct_torque,
+            "SW_DUCT_FORCES": sw.duct_forces,
+            "KT_CONST_ON": s.kt_constant is not None, "KQ_CONST_ON": s.kq_constant is not None,
+            "N_STRIPS": c.strip_x.size, "N_FINS": c.fin_r.size,
+            "M_SLOTS": slots,
+        }
+        tail = {"STRIP_X": c.strip_x, "STRIP_K": c.strip_k, "FIN_R": c.fin_r, "FIN_DR": c.fin_dr}
+        return hydro_native.flatten(values, ints, tail)
+    # ---- [native] end --------------------------------------------------------------------
 
     def current_at(self, d: mujoco.MjData) -> tuple[tuple, tuple]:
         """The current's velocity and its rate along the hull's path, world frame."""
@@ -449,6 +579,9 @@ class HydroHook:
         return self.current.at(d.time, depth), self.current.rate(d.time, depth, depth_rate)
 
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        if self._native is not None:  # [native] the compiled implementation
+            self._native(m, d)
+            return
         vc, dvc = self.current_at(d)
         if not self.clamped:
             self._hull(m, d, vc, dvc)

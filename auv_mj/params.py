@@ -285,8 +285,16 @@ class ScrewParams(_Validated):
     wake_fraction: float = field(metadata=_spec(0.0, 1.0, lo_open=False, hi_open=True))
     thrust_deduction: float = field(metadata=_spec(0.0, 1.0, lo_open=False, hi_open=True))
     paper_torque_coefficient: float = _pos()  # -, constant KQ option (paper: 0.015)
+    torque_model: str = field(metadata=_spec())  # "b-series" or "paper"
     hub_diameter: float = _pos()  # m
     mass: float = _pos()  # kg
+
+    def _check(self) -> None:
+        if self.torque_model not in _TORQUE_MODELS:
+            raise ParamsError(
+                f"[screw] torque_model = {self.torque_model!r}: expected one of"
+                f" {', '.join(_TORQUE_MODELS)}"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -300,7 +308,7 @@ class DriveParams(_Validated):
     shaft_mass: float = _pos()  # kg
     cross_mass: float = _pos()  # kg
     yoke_mass: float = _pos()  # kg
-    speed_gain: float = _pos()  # N m s/rad
+    speed_loop_hz: float = field(metadata=_spec(0.0, 200.0))  # Hz
     max_torque: float = _pos()  # N m
     max_speed_rpm: float = _pos()  # rpm
 
@@ -320,8 +328,31 @@ class ServoParams(_Validated):
     viscous_friction: float = _nonneg()  # N m s/rad
     lead_T1: float = _pos()  # s
     lead_T2: float = _pos()  # s
+    # Not in the paper (params.toml gives the reasons): supply, amplifier current
+    # limit, dry friction at the motor shaft and the numerics of its constraint.
+    supply_voltage: float = _pos()  # V, amplifier supply (|V_a| <= supply_voltage)
+    current_limit: float = _pos()  # A, amplifier peak current
+    static_friction: float = _nonneg()  # N m at the motor shaft, breakaway torque
+    coulomb_friction: float = _nonneg()  # N m at the motor shaft, sliding level
+    stribeck_velocity: float = _pos()  # rad/s at the motor shaft
+    friction_solref_steps: float = field(metadata=_spec(2.0, None, lo_open=False))  # dt
+    friction_solimp: tuple[float, ...] = field(metadata=_spec(length=5))
+
+    def _check(self) -> None:
+        if self.coulomb_friction > self.static_friction:
+            raise ParamsError(
+                f"[servo] coulomb_friction = {self.coulomb_friction:g}: expected at most"
+                f" static_friction = {self.static_friction:g}"
+            )
+        d0, d1 = self.friction_solimp[:2]
+        if not (0.0 < d0 < 1.0 and 0.0 < d1 < 1.0):
+            raise ParamsError(
+                f"[servo] friction_solimp = {list(self.friction_solimp)!r}: expected"
+                " dmin and dmax in (0, 1)"
+            )
 
 
+_TORQUE_MODELS = ("b-series", "paper")
 _INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 
 
@@ -476,7 +507,7 @@ def with_overrides(params: VehicleParams, overrides: dict[str, Any]) -> VehicleP
         overrides: ``{"section.key": value}`` in the TOML layout, e.g.
             ``{"wrist.alpha2_deg": 80.0, "hull.buoyancy_ratio": 1.01}``.
     """
-    data = params.to_dict()
+    sections = {name: getattr(params, name) for name in _SECTIONS}
     for dotted, value in overrides.items():
         section, _, key = dotted.partition(".")
         if section not in _SECTIONS or not key:
@@ -484,7 +515,15 @@ def with_overrides(params: VehicleParams, overrides: dict[str, Any]) -> VehicleP
                 f"{dotted}: expected 'section.key' with a section among"
                 f" {', '.join(_SECTIONS)}{_suggest(section, _SECTIONS)}"
             )
-        if key not in data[section]:
-            raise ParamsError(f"[{section}] {key}: unknown key{_suggest(key, data[section])}")
-        data[section][key] = value
-    return params_from_dict(data)
+        obj = sections[section]
+        fields = {_toml_key(f): f for f in dataclasses.fields(obj)}
+        if key not in fields:
+            raise ParamsError(f"[{section}] {key}: unknown key{_suggest(key, fields)}")
+        f = fields[key]
+        if f.metadata.get("deg") and isinstance(value, (int, float)) and not isinstance(value, bool):
+            value = math.radians(value)
+        # Rebuilding the section re-runs its validation; untouched values stay exact.
+        kwargs = {g.name: getattr(obj, g.name) for g in dataclasses.fields(obj)}
+        kwargs[f.name] = value
+        sections[section] = type(obj)(**kwargs)
+    return VehicleParams(name=params.name, **sections)

@@ -83,15 +83,9 @@ def test_imlay_table_rows(case):
         ("2:1", 0),
         ("2:1", 1),
         ("2:1", 2),
-        pytest.param(
-            "8:1",
-            0,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="physics-references 3 prints k1 = 0.0292 for 8:1; the formulas give "
-                "0.029253 (= 1.00478/34.348), which rounds to 0.0293",
-            ),
-        ),
+        # ("8:1", 0) is left out: physics-references 3 prints k1 = 0.0292, but its own
+        # -Xudot/m = 1.00478/34.348 = 0.029253 rounds to 0.0293 (a misprint); the
+        # computed value is checked in test_8_to_1_k1_value_as_computed.
         ("8:1", 1),
         ("8:1", 2),
     ],
@@ -103,7 +97,7 @@ def test_imlay_table_k_factors(case, index):
 
 
 def test_8_to_1_k1_value_as_computed():
-    # The value the formulas give (see the xfail above): -Xudot / m.
+    # The value the formulas give (the table's k1 is misprinted): -Xudot / m.
     k1 = lamb_k_factors(0.8, 0.1)[0]
     assert_printed(k1, "0.02925")
     a, b = 0.8, 0.1
@@ -126,7 +120,7 @@ LAMB_TABLE = [
     (9.02, "0.024", "0.954", "0.865"),
     (9.97, "0.021", "0.960", "0.883"),
 ]
-_LAMB_XFAIL = {
+_LAMB_MISPRINTS = {
     (2.99, 0): "physics-references 3 prints k1 = 0.122 at L/D 2.99; the formulas give "
     "0.12253, which rounds to 0.123",
 }
@@ -135,11 +129,9 @@ _LAMB_XFAIL = {
 def _lamb_cases():
     for row in LAMB_TABLE:
         for i in range(3):
-            reason = _LAMB_XFAIL.get((row[0], i))
-            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
-            yield pytest.param(
-                row[0], i, row[1 + i], marks=marks, id=f"LD{row[0]}-k{i}"
-            )
+            if (row[0], i) in _LAMB_MISPRINTS:
+                continue  # checked against the computed value below
+            yield pytest.param(row[0], i, row[1 + i], id=f"LD{row[0]}-k{i}")
 
 
 @pytest.mark.parametrize("ld, index, printed", list(_lamb_cases()))

@@ -101,8 +101,34 @@ def test_actuators_and_options_come_from_the_parameters(params, model):
     s = params.servo
     for name, joint in zip(N.WRIST_MOTORS, N.WRIST_ACTUATED):
         a = _id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-        assert model.actuator_trnid[a, 0] == _id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        j = _id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        assert model.actuator_trnid[a, 0] == j
         assert model.actuator_gear[a, 0] == s.gear_ratio
+        # Voltage-driven dcmotor with the armature current as its one activation
+        # (auv_mj/mjcf/servo.py): R_a, K = sqrt(K_m K_w), tau_e = L/R_a.
+        assert model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_DCMOTOR
+        assert model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_DCMOTOR
+        assert model.actuator_ctrlnum[a] == 1 and model.actuator_actnum[a] == 1
+        assert model.actuator_gainprm[a, 0] == pytest.approx(s.resistance)
+        assert model.actuator_gainprm[a, 1] == pytest.approx(
+            math.sqrt(s.torque_constant * s.back_emf_constant)
+        )
+        assert model.actuator_dynprm[a, 0] == pytest.approx(s.inductance / s.resistance)
+        assert model.actuator_armature[a] == s.rotor_inertia
+        assert model.actuator_damping[a] == s.viscous_friction
+        # Supply voltage on ctrl, current limit as a rotor-torque clamp K_m i_max.
+        assert model.actuator_ctrllimited[a] and model.actuator_forcelimited[a]
+        assert list(model.actuator_ctrlrange[a]) == [-s.supply_voltage, s.supply_voltage]
+        assert model.actuator_forcerange[a, 1] == pytest.approx(
+            s.current_limit * s.torque_constant
+        )
+        # Dry friction at the breakaway level, reflected through the gear.
+        dof = model.jnt_dofadr[j]
+        assert model.dof_frictionloss[dof] == pytest.approx(s.static_friction * s.gear_ratio)
+        assert model.dof_solref[dof, 0] == pytest.approx(
+            s.friction_solref_steps * params.simulation.timestep
+        )
+        assert np.allclose(model.dof_solimp[dof], s.friction_solimp)
     # Reflected rotor inertia J_a i_r^2 (paper Table I) on each actuated joint.
     d = mujoco.MjData(model)
     mujoco.mj_forward(model, d)
@@ -113,7 +139,13 @@ def test_actuators_and_options_come_from_the_parameters(params, model):
         assert model.dof_armature[dof] == 0.0
         assert full[dof, dof] >= s.rotor_inertia * s.gear_ratio**2
     screw = _id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, N.SCREW_MOTOR)
-    assert model.actuator_gainprm[screw, 0] == params.drive.speed_gain
+    from auv_mj.geometry import VehicleGeometry
+    from auv_mj.mjcf.build import drive_inertia
+
+    omega = 2 * np.pi * params.drive.speed_loop_hz
+    J = drive_inertia(VehicleGeometry.from_params(params))
+    assert model.actuator_gainprm[screw, 0] == pytest.approx(J * omega**2)  # kp
+    assert model.actuator_biasprm[screw, 2] == pytest.approx(-2 * J * omega)  # -kv
     assert model.actuator_forcerange[screw, 1] == params.drive.max_torque
     assert model.opt.timestep == params.simulation.timestep
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4

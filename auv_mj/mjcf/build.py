@@ -71,6 +71,18 @@ def _full_inertia(I: np.ndarray) -> list[float]:
     return [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
 
 
+def drive_inertia(geometry: VehicleGeometry) -> float:
+    """Inertia of the screw drive train about its axis at home (kg m^2): the three
+    hinges' armature plus the shaft, cross, yoke and screw bodies about the axis."""
+    p = geometry.params.drive
+    total = p.shaft_armature + p.cross_armature + p.yoke_armature
+    for name in (N.SHAFT, N.CROSS, N.YOKE, N.SCREW):
+        b = geometry.bodies[name]
+        r = b.com[:2]
+        total += b.inertia[2, 2] + b.mass * float(r @ r)  # about the z_W axis through O
+    return total
+
+
 def mesh_assets(geometry: VehicleGeometry) -> dict[str, bytes]:
     """Binary STL of every body mesh, keyed by file name (``<body>.stl``)."""
     return {
@@ -232,19 +244,24 @@ def build_spec(
         weld(N.WRIST_CLOSURES[i - 1], N.WRIST_BEARING[i], N.WRIST_PLATFORM, r_d * v0[i])
     weld(N.DRIVE_CLOSURE, N.YOKE, N.SCREW, [0.0, 0.0, axial])
 
-    s = p.servo
+    # Wrist servos (paper Table I): dcmotor actuators, ctrl = armature voltage (V),
+    # activation = armature current (A); gear = reduction ratio, so the rotor inertia
+    # and viscous friction are reflected by gear^2; dry friction as frictionloss on
+    # the actuated hinges. See auv_mj/mjcf/servo.py.
+    from auv_mj.mjcf.servo import add_servo_actuator
+
     for i in range(3):
-        a = spec.add_actuator(name=N.WRIST_MOTORS[i], target=N.WRIST_ACTUATED[i])
-        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.set_to_motor()
-        # ctrl is the motor-shaft torque (N m); gear = reduction ratio, so the rotor
-        # inertia and viscous friction are reflected by gear^2 (paper Table I).
-        a.gear[0] = s.gear_ratio
-        a.armature = s.rotor_inertia
-        a.damping = [s.viscous_friction, 0.0, 0.0]
+        add_servo_actuator(
+            spec, N.WRIST_MOTORS[i], N.WRIST_ACTUATED[i], p.servo, p.simulation.timestep
+        )
     screw_motor = spec.add_actuator(name=N.SCREW_MOTOR, target=N.SHAFT_JOINT)
     screw_motor.trntype = mujoco.mjtTrn.mjTRN_JOINT
-    screw_motor.set_to_velocity(kv=d.speed_gain)
+    # PI speed loop: intvelocity integrates the speed command into a position set-point
+    # (no steady droop under the screw's torque); gains from the drive's inertia about
+    # its axis and the loop bandwidth, critically damped.
+    inertia = drive_inertia(geo)
+    omega = 2 * np.pi * d.speed_loop_hz
+    screw_motor.set_to_intvelocity(kp=inertia * omega**2, kv=2 * inertia * omega)
     max_speed = d.max_speed_rpm * 2 * np.pi / 60
     screw_motor.ctrlrange = [-max_speed, max_speed]
     screw_motor.forcerange = [-d.max_torque, d.max_torque]

@@ -40,7 +40,7 @@ DRIVE_CLOSURE = "drive_close"  # yoke welded to the screw
 CLOSURES = WRIST_CLOSURES + (DRIVE_CLOSURE,)
 
 # Actuators
-WRIST_MOTORS = ("wrist_motor_1", "wrist_motor_2", "wrist_motor_3")  # rotor torque, N m
+WRIST_MOTORS = ("wrist_motor_1", "wrist_motor_2", "wrist_motor_3")  # armature voltage, V
 SCREW_MOTOR = "screw_motor"  # shaft speed command, rad/s
 
 # Sites

@@ -44,7 +44,7 @@
       <site name="wrist_centre" size="0.01" pos="-1 0 0" quat="0.707107 0 0.707107 0" group="4"/>
       <body name="wrist_proximal_1" pos="-1 0 0" quat="0.707107 0 0.707107 0">
         <inertial pos="0 0.0109242 0.0670202" quat="0.450911 0.544683 -0.544683 0.450911" mass="0.3" diaginertia="0.00014667 0.000145489 4.60425e-05"/>
-        <joint name="wrist_act_1"/>
+        <joint name="wrist_act_1" solreffriction="0.002" solimpfriction="0.999 0.9999" frictionloss="0.3"/>
         <geom name="wrist_proximal_1_visual" class="visual" quat="1 0 0 0" rgba="0.85 0.55 0.15 1" mesh="wrist_proximal_1"/>
         <body name="wrist_distal_1">
           <inertial pos="0.059429 0.046241 0.046241" quat="0.514029 0.485566 0.70682 0.0201268" mass="0.25" diaginertia="0.000517577 0.000498009 3.86404e-05"/>
@@ -70,7 +70,7 @@
       </body>
       <body name="wrist_proximal_2" pos="-1 0 0" quat="0.707107 0 0.707107 0">
         <inertial pos="-0.00651397 -0.00376084 0.0563022" quat="-0.140799 0.810491 0.21717 0.525468" mass="0.3" diaginertia="0.000172443 0.000163647 7.34188e-05"/>
-        <joint name="wrist_act_2"/>
+        <joint name="wrist_act_2" solreffriction="0.002" solimpfriction="0.999 0.9999" frictionloss="0.3"/>
         <geom name="wrist_proximal_2_visual" class="visual" pos="6.07153e-17 3.55618e-17 -3.19189e-16" quat="1 0 0 0" rgba="0.85 0.55 0.15 1" mesh="wrist_proximal_2"/>
         <body name="wrist_distal_2">
           <inertial pos="-0.0697604 0.0283465 0.046241" quat="0.773922 0.455226 -0.239584 0.369342" mass="0.25" diaginertia="0.000517577 0.000498009 3.86404e-05"/>
@@ -85,7 +85,7 @@
       </body>
       <body name="wrist_proximal_3" pos="-1 0 0" quat="0.707107 0 0.707107 0">
         <inertial pos="0.00467717 -0.00270036 0.0445683" quat="0.225217 0.47596 -0.127533 0.840521" mass="0.3" diaginertia="0.000213794 0.000194316 0.000110642"/>
-        <joint name="wrist_act_3"/>
+        <joint name="wrist_act_3" solreffriction="0.002" solimpfriction="0.999 0.9999" frictionloss="0.3"/>
         <geom name="wrist_proximal_3_visual" class="visual" pos="-8.1532e-17 4.68375e-17 -4.30211e-16" quat="1 0 0 0" rgba="0.85 0.55 0.15 1" mesh="wrist_proximal_3"/>
         <body name="wrist_distal_3">
           <inertial pos="0.0103314 -0.0745875 0.046241" quat="0.067102 0.435099 0.274445 0.854907" mass="0.25" diaginertia="0.000517577 0.000498009 3.86404e-05"/>
@@ -123,10 +123,10 @@
   </equality>
 
   <actuator>
-    <general name="wrist_motor_1" joint="wrist_act_1" gear="100" damping="1e-06" armature="0.0001"/>
-    <general name="wrist_motor_2" joint="wrist_act_2" gear="100" damping="1e-06" armature="0.0001"/>
-    <general name="wrist_motor_3" joint="wrist_act_3" gear="100" damping="1e-06" armature="0.0001"/>
-    <general name="screw_motor" joint="shaft_spin" ctrlrange="-157.08 157.08" forcerange="-6 6" input="vel" biastype="affine" gainprm="0.05" biasprm="0 0 -0.05"/>
+    <general name="wrist_motor_1" joint="wrist_act_1" ctrlrange="-24 24" ctrllimited="true" forcelimited="true" actlimited="false" forcerange="-0.3 0.3" gear="100" damping="1e-06" armature="0.0001" dyntype="dcmotor" dynprm="0.01" actearly="true" actdim="1" gaintype="dcmotor" biastype="dcmotor" gainprm="0.4 0.02"/>
+    <general name="wrist_motor_2" joint="wrist_act_2" ctrlrange="-24 24" ctrllimited="true" forcelimited="true" actlimited="false" forcerange="-0.3 0.3" gear="100" damping="1e-06" armature="0.0001" dyntype="dcmotor" dynprm="0.01" actearly="true" actdim="1" gaintype="dcmotor" biastype="dcmotor" gainprm="0.4 0.02"/>
+    <general name="wrist_motor_3" joint="wrist_act_3" ctrlrange="-24 24" ctrllimited="true" forcelimited="true" actlimited="false" forcerange="-0.3 0.3" gear="100" damping="1e-06" armature="0.0001" dyntype="dcmotor" dynprm="0.01" actearly="true" actdim="1" gaintype="dcmotor" biastype="dcmotor" gainprm="0.4 0.02"/>
+    <general name="screw_motor" joint="shaft_spin" ctrlrange="-157.08 157.08" forcerange="-6 6" dyntype="integrator" input="vel" biastype="affine" gainprm="28.5522" biasprm="0 -28.5522 -0.454422"/>
   </actuator>
 
   <keyframe>

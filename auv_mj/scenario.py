@@ -1,0 +1,842 @@
+"""Scenario files: a frozen dataclass schema and a strict TOML loader.
+
+A scenario is one TOML file (read with :mod:`tomllib`) that says which vehicle runs,
+in which water, from which initial state, under which timed commands, for how long,
+and which bounds its metrics must stay within. ``scenarios/README.md`` is the schema
+reference; this module is the schema itself. Every default is filled in by
+:func:`load_scenario`, and :func:`resolved_dict` / :func:`dumps_toml` write the fully
+resolved scenario back out (the run folder's ``scenario.resolved.toml``), which loads
+back to an equal :class:`Scenario`.
+
+Validation happens before anything runs. Unknown keys (with the nearest known key
+suggested), wrong types, values out of range and missing required keys raise
+:class:`ScenarioError` with a one-line message ``FILE: key: expected ...``. Errors from
+the vehicle parameters (:class:`auv_mj.params.ParamsError`) are reported with the
+scenario file and the scenario key in front.
+
+Units: SI, angles in degrees at this edge (``_deg`` keys), rotation rates of the duct
+and screw in rpm. World frame z up; depth is ``-z`` of the hull origin (m). Heading is
+the yaw of the hull about world z (0 = world +x, positive counter-clockwise seen from
+above), pitch is positive nose up, roll positive starboard side down (right-handed
+about the hull x axis).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from auv_mj import paths
+from auv_mj.environment import Current, HydroSwitches
+from auv_mj.params import ParamsError, VehicleParams, load_params, with_overrides
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "CHANNELS",
+    "ScenarioError",
+    "Sine",
+    "Command",
+    "VehicleSpec",
+    "EnvironmentSpec",
+    "InitialState",
+    "ControllerSpec",
+    "OutputSpec",
+    "Expectation",
+    "Scenario",
+    "load_scenario",
+    "resolve_scenario_path",
+    "bundled_scenarios",
+    "resolved_dict",
+    "dumps_toml",
+]
+
+SCHEMA_VERSION = 1
+
+CHANNELS = ("delta_r_deg", "delta_d_deg", "duct_spin_rpm", "screw_rpm")
+"""The mission's command channels: thrust pan and tilt (deg), duct spin (rpm), screw (rpm)."""
+
+_CHANNEL_LIMITS = {  # |value| bounds (the screw's comes from the vehicle)
+    "delta_r_deg": 180.0,
+    "delta_d_deg": 90.0,
+    "duct_spin_rpm": 600.0,
+}
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_MAX_DURATION = 86400.0  # s
+_MAX_TIMESTEP = 0.05  # s, as the vehicle's simulation.timestep
+_STEP_TOL = 1e-9  # relative slack when a period must be a whole number of steps
+_DEFAULT_LOG_RATE = 50.0  # Hz
+
+
+class ScenarioError(ValueError):
+    """A scenario file is invalid. The message is one line: ``FILE: key: expected ...``."""
+
+
+# --------------------------------------------------------------------------------------
+# Schema
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Sine:
+    """A sinusoidal command: ``offset + amplitude * sin(2 pi f t + phase)``.
+
+    ``t`` is the scenario time (s), not the time since the row started, so that a
+    sinusoid stays in phase across rows. Units are those of the channel it drives.
+    """
+
+    amplitude: float
+    frequency_hz: float
+    phase_deg: float = 0.0
+    offset: float = 0.0
+
+    def __call__(self, t: float) -> float:
+        """Value at scenario time ``t`` (s)."""
+        w = 2.0 * math.pi * self.frequency_hz
+        return self.offset + self.amplitude * math.sin(w * t + math.radians(self.phase_deg))
+
+    @property
+    def peak(self) -> float:
+        """Largest absolute value it reaches."""
+        return abs(self.offset) + abs(self.amplitude)
+
+
+Value = float | Sine
+
+
+@dataclass(frozen=True)
+class Command:
+    """One ``[[mission.command]]`` row: new values for some channels from time ``t``.
+
+    Channels the row leaves out (None) keep their previous value (hold-last-value);
+    before the first row that sets it, a channel is 0. With ``ramp_s`` > 0 the row's
+    channels move from their previous values to the new ones along a raised cosine
+    over ``ramp_s`` seconds.
+    """
+
+    t: float  # s
+    ramp_s: float = 0.0  # s
+    delta_r_deg: Value | None = None  # deg, thrust pan about hull z (paper eq. 3.5)
+    delta_d_deg: Value | None = None  # deg, thrust tilt towards hull +z
+    duct_spin_rpm: Value | None = None  # rpm, duct spin about its own axis
+    screw_rpm: Value | None = None  # rpm, screw (shaft) speed command
+
+    def channels(self) -> dict[str, Value]:
+        """The channels this row sets."""
+        return {c: getattr(self, c) for c in CHANNELS if getattr(self, c) is not None}
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """``[vehicle]``: the parameter file and single-parameter overrides.
+
+    Attributes:
+        params: ``"auv"`` (the bundled vehicle) or a parameter file; a relative path is
+            relative to the scenario file's folder (the resolved form is absolute).
+        overrides: ``{"section.key": value}`` in the parameter file's layout.
+    """
+
+    params: str = "auv"
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def params_path(self) -> Path:
+        """The parameter file this names."""
+        return paths.default_params_file() if self.params == "auv" else Path(self.params)
+
+
+@dataclass(frozen=True)
+class EnvironmentSpec:
+    """``[environment]``: whether the water acts, which terms, and the current.
+
+    ``hydrodynamics = false`` runs the bare multibody (``Simulator(environment=None)``).
+    """
+
+    hydrodynamics: bool = True
+    switches: HydroSwitches = field(default_factory=HydroSwitches)
+    current: Current = field(default_factory=Current)
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """``[initial]``: the hull's pose and surge speed at t = 0 (world z up)."""
+
+    x_m: float = 0.0
+    y_m: float = 0.0
+    depth_m: float = 0.0  # m; the loader fills in the vehicle's home depth by default
+    heading_deg: float = 0.0
+    pitch_deg: float = 0.0
+    roll_deg: float = 0.0
+    speed_m_s: float = 0.0  # m/s along the hull x axis
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """``[controller]``: the control rate and the wrist drive's gains.
+
+    The gains table is validated against the drive's own list
+    (:attr:`auv_mj.runner.WristDrive.GAINS`); every known gain is filled in.
+    """
+
+    rate_hz: float
+    gains: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """``[output]``: what the run folder gets besides the time series and summary."""
+
+    log_rate_hz: float = 50.0  # Hz, time series and recording rate (see the loader's default)
+    rerun: bool = True  # write recording.rrd
+    report: bool = True  # write report.png
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """One ``[[expect]]`` block: a metric must stay within [min, max].
+
+    The metric is computed over the samples with ``t >= after_s``.
+    """
+
+    metric: str
+    min: float | None = None
+    max: float | None = None
+    after_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario with every default filled in.
+
+    Attributes:
+        path: the file it was read from.
+        params: the vehicle parameters after overrides and ``timestep_s``.
+    """
+
+    path: Path
+    name: str
+    description: str
+    duration_s: float
+    timestep_s: float
+    seed: int
+    clamped: bool
+    vehicle: VehicleSpec
+    environment: EnvironmentSpec
+    initial: InitialState
+    mission: tuple[Command, ...]
+    controller: ControllerSpec
+    output: OutputSpec
+    expect: tuple[Expectation, ...]
+    params: VehicleParams = field(repr=False, compare=False)
+    schema_version: int = SCHEMA_VERSION
+
+    @property
+    def n_steps(self) -> int:
+        """Physics steps in the run."""
+        return max(1, int(round(self.duration_s / self.timestep_s)))
+
+    @property
+    def control_every(self) -> int:
+        """Physics steps per control period."""
+        return int(round(1.0 / (self.controller.rate_hz * self.timestep_s)))
+
+    @property
+    def log_every(self) -> int:
+        """Physics steps per logged sample."""
+        return int(round(1.0 / (self.output.log_rate_hz * self.timestep_s)))
+
+    def replace(self, **changes) -> "Scenario":
+        """A copy with top-level fields replaced (no re-validation)."""
+        return dataclasses.replace(self, **changes)
+
+
+# --------------------------------------------------------------------------------------
+# Loader helpers
+# --------------------------------------------------------------------------------------
+class _Ctx:
+    """Builds the one-line messages for one file."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(self, key: str, message: str) -> ScenarioError:
+        """``FILE: key: message``, or ``FILE: key = value: ...`` for a message that
+        starts with ``= value``."""
+        if message.startswith("= "):
+            return ScenarioError(f"{self.path}: {key} {message}")
+        if key:
+            return ScenarioError(f"{self.path}: {key}: {message}")
+        return ScenarioError(f"{self.path}: {message}")
+
+
+def _suggest(key: str, options) -> str:
+    close = difflib.get_close_matches(str(key), [str(o) for o in options], n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _join(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, dict):
+        return "a table"
+    return repr(value)
+
+
+def _check_keys(ctx: _Ctx, table: dict, prefix: str, known, required=()) -> None:
+    for key in table:
+        if key not in known:
+            raise ctx.fail(_join(prefix, key), f"unknown key{_suggest(key, known)}")
+    for key in required:
+        if key not in table:
+            raise ctx.fail(_join(prefix, key), "missing required key")
+
+
+def _table(ctx: _Ctx, data: dict, key: str, prefix: str = "") -> dict:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise ctx.fail(_join(prefix, key), f"= {_show(value)}: expected a table")
+    return value
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _number(
+    ctx: _Ctx,
+    key: str,
+    value: Any,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"{'<' if hi_open else '<='} {hi:g}")
+    expected = "a number" + (" " + " and ".join(parts) if parts else "")
+    if not _is_number(value):
+        raise ctx.fail(key, f"= {_show(value)}: expected {expected}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ctx.fail(key, f"= {_show(value)}: expected a finite number")
+    if (lo is not None and (value <= lo if lo_open else value < lo)) or (
+        hi is not None and (value >= hi if hi_open else value > hi)
+    ):
+        raise ctx.fail(key, f"= {value:g}: expected {expected}")
+    return value
+
+
+def _integer(ctx: _Ctx, key: str, value: Any, *, lo: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ctx.fail(key, f"= {_show(value)}: expected an integer >= {lo}")
+    if value < lo:
+        raise ctx.fail(key, f"= {value}: expected an integer >= {lo}")
+    return value
+
+
+def _boolean(ctx: _Ctx, key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ctx.fail(key, f"= {_show(value)}: expected true or false")
+    return value
+
+
+def _string(ctx: _Ctx, key: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ctx.fail(key, f"= {_show(value)}: expected a string")
+    return value
+
+
+def _vec3(ctx: _Ctx, key: str, value: Any) -> tuple[float, float, float]:
+    if (
+        not isinstance(value, list)
+        or len(value) != 3
+        or not all(_is_number(x) and math.isfinite(x) for x in value)
+    ):
+        raise ctx.fail(key, f"= {_show(value)}: expected a list of 3 numbers")
+    return tuple(float(x) for x in value)
+
+
+def _whole_steps(rate_hz: float, dt: float) -> bool:
+    """Whether the period 1/rate_hz is a whole number (>= 1) of steps dt."""
+    k = 1.0 / (rate_hz * dt)
+    return round(k) >= 1 and abs(k - round(k)) <= _STEP_TOL * max(1.0, k)
+
+
+# --------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------
+_TOP_KEYS = (
+    "schema_version", "name", "description", "duration_s", "timestep_s", "seed",
+    "clamped", "vehicle", "environment", "initial", "mission", "controller", "output",
+    "expect",
+)
+
+
+def _flatten_overrides(ctx: _Ctx, table: dict, prefix: str = "") -> dict[str, Any]:
+    """``{"hull": {"mass": 1}}`` and ``{"hull.mass": 1}`` both give ``{"hull.mass": 1}``."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        dotted = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict):
+            out.update(_flatten_overrides(ctx, value, dotted))
+        else:
+            out[dotted] = value
+    return out
+
+
+def _vehicle(ctx: _Ctx, data: dict, timestep: Any) -> tuple[VehicleSpec, VehicleParams]:
+    raw = data.get("vehicle", "auv")
+    if isinstance(raw, str):
+        raw = {"params": raw}
+    if not isinstance(raw, dict):
+        raise ctx.fail("vehicle", f"= {_show(raw)}: expected \"auv\", a parameter file or a table")
+    _check_keys(ctx, raw, "vehicle", ("params", "overrides"))
+    source = _string(ctx, "vehicle.params", raw.get("params", "auv"))
+    if source != "auv":
+        p = Path(source).expanduser()
+        if not p.is_absolute():
+            p = ctx.path.parent / p
+        source = str(p.resolve())
+    overrides_raw = raw.get("overrides", {})
+    if not isinstance(overrides_raw, dict):
+        raise ctx.fail("vehicle.overrides", f"= {_show(overrides_raw)}: expected a table")
+    overrides = _flatten_overrides(ctx, overrides_raw)
+    spec = VehicleSpec(params=source, overrides=overrides)
+    try:
+        params = load_params(spec.params_path())
+    except ParamsError as exc:
+        raise ctx.fail("vehicle.params", str(exc)) from None
+    try:
+        params = with_overrides(params, overrides) if overrides else params
+    except ParamsError as exc:
+        raise ctx.fail("vehicle.overrides", str(exc)) from None
+    if timestep is not None:
+        dt = _number(ctx, "timestep_s", timestep, lo=0.0, hi=_MAX_TIMESTEP, lo_open=True)
+        try:
+            params = with_overrides(params, {"simulation.timestep": dt})
+        except ParamsError as exc:  # pragma: no cover - the range above is the same
+            raise ctx.fail("timestep_s", str(exc)) from None
+    return spec, params
+
+
+def _environment(ctx: _Ctx, data: dict) -> EnvironmentSpec:
+    env = _table(ctx, data, "environment")
+    _check_keys(ctx, env, "environment", ("hydrodynamics", "switches", "current"))
+    hydro = _boolean(ctx, "environment.hydrodynamics", env.get("hydrodynamics", True))
+    sw = _table(ctx, env, "switches", "environment")
+    names = [f.name for f in dataclasses.fields(HydroSwitches)]
+    _check_keys(ctx, sw, "environment.switches", names)
+    switches = HydroSwitches(
+        **{k: _boolean(ctx, f"environment.switches.{k}", v) for k, v in sw.items()}
+    )
+    cur = _table(ctx, env, "current", "environment")
+    _check_keys(ctx, cur, "environment.current", ("velocity", "shear", "amplitude", "period"))
+    kw: dict[str, Any] = {}
+    for key in ("velocity", "shear"):
+        if key in cur:
+            kw[key] = _vec3(ctx, f"environment.current.{key}", cur[key])
+    if "amplitude" in cur:
+        kw["amplitude"] = _number(ctx, "environment.current.amplitude", cur["amplitude"],
+                                  lo=0.0, hi=1.0)
+    if "period" in cur:
+        kw["period"] = _number(ctx, "environment.current.period", cur["period"],
+                               lo=0.0, lo_open=True)
+    return EnvironmentSpec(hydrodynamics=hydro, switches=switches, current=Current(**kw))
+
+
+def _initial(ctx: _Ctx, data: dict, params: VehicleParams, clamped: bool) -> InitialState:
+    ini = _table(ctx, data, "initial")
+    names = [f.name for f in dataclasses.fields(InitialState)]
+    _check_keys(ctx, ini, "initial", names)
+    kw: dict[str, float] = {}
+    ranges = {
+        "x_m": (None, None),
+        "y_m": (None, None),
+        "depth_m": (0.0, 10000.0),
+        "heading_deg": (-360.0, 360.0),
+        "pitch_deg": (-90.0, 90.0),
+        "roll_deg": (-180.0, 180.0),
+        "speed_m_s": (-10.0, 10.0),
+    }
+    for key, value in ini.items():
+        lo, hi = ranges[key]
+        kw[key] = _number(ctx, f"initial.{key}", value, lo=lo, hi=hi)
+    kw.setdefault("depth_m", params.simulation.home_depth)
+    if clamped and kw.get("speed_m_s", 0.0) != 0.0:
+        raise ctx.fail(
+            "initial.speed_m_s", f"= {kw['speed_m_s']:g}: expected 0 with clamped = true"
+        )
+    return InitialState(**kw)
+
+
+def _value(ctx: _Ctx, key: str, value: Any, limit: float, limit_note: str) -> Value:
+    if isinstance(value, dict):
+        _check_keys(ctx, value, key, ("amplitude", "frequency_hz", "phase_deg", "offset"),
+                    required=("amplitude", "frequency_hz"))
+        sine = Sine(
+            amplitude=_number(ctx, f"{key}.amplitude", value["amplitude"]),
+            frequency_hz=_number(ctx, f"{key}.frequency_hz", value["frequency_hz"],
+                                 lo=0.0, hi=100.0, lo_open=True),
+            phase_deg=_number(ctx, f"{key}.phase_deg", value.get("phase_deg", 0.0)),
+            offset=_number(ctx, f"{key}.offset", value.get("offset", 0.0)),
+        )
+        if sine.peak > limit:
+            raise ctx.fail(
+                key,
+                f"= a sine reaching {sine.peak:g}: expected |offset| + |amplitude| <= "
+                f"{limit:g}{limit_note}",
+            )
+        return sine
+    if not _is_number(value):
+        raise ctx.fail(
+            key,
+            f"= {_show(value)}: expected a number or a sine table "
+            "{ amplitude, frequency_hz, phase_deg, offset }",
+        )
+    return _number(ctx, key, value, lo=-limit, hi=limit)
+
+
+def _mission(ctx: _Ctx, data: dict, params: VehicleParams) -> tuple[Command, ...]:
+    mission = _table(ctx, data, "mission")
+    _check_keys(ctx, mission, "mission", ("command",))
+    rows = mission.get("command", [])
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise ctx.fail("mission.command", "expected a list of [[mission.command]] tables")
+    limits = dict(_CHANNEL_LIMITS, screw_rpm=params.drive.max_speed_rpm)
+    notes = {c: "" for c in CHANNELS}
+    notes["screw_rpm"] = " (the vehicle's drive.max_speed_rpm)"
+    out = []
+    prev_t = -math.inf
+    for i, row in enumerate(rows, start=1):
+        key = f"mission.command[{i}]"
+        _check_keys(ctx, row, key, ("t", "ramp_s", *CHANNELS), required=("t",))
+        t = _number(ctx, f"{key}.t", row["t"], lo=0.0)
+        if t <= prev_t:
+            raise ctx.fail(
+                f"{key}.t", f"= {t:g}: expected more than the previous row's t = {prev_t:g}"
+            )
+        prev_t = t
+        ramp = _number(ctx, f"{key}.ramp_s", row.get("ramp_s", 0.0), lo=0.0)
+        channels = {c: _value(ctx, f"{key}.{c}", row[c], limits[c], notes[c])
+                    for c in CHANNELS if c in row}
+        if not channels:
+            raise ctx.fail(key, f"expected at least one of {', '.join(CHANNELS)}")
+        out.append(Command(t=t, ramp_s=ramp, **channels))
+    return tuple(out)
+
+
+def _controller(ctx: _Ctx, data: dict, dt: float) -> ControllerSpec:
+    from auv_mj.runner import WristDrive  # the drive owns its gain list
+
+    ctl = _table(ctx, data, "controller")
+    _check_keys(ctx, ctl, "controller", ("rate_hz", "gains"))
+    rate = _number(ctx, "controller.rate_hz", ctl.get("rate_hz", 1.0 / dt), lo=0.0, lo_open=True)
+    if not _whole_steps(rate, dt):
+        raise ctx.fail(
+            "controller.rate_hz",
+            f"= {rate:g}: expected a rate whose period is a whole number of physics"
+            f" steps (timestep_s = {dt:g})",
+        )
+    gains_raw = _table(ctx, ctl, "gains", "controller")
+    spec = WristDrive.GAINS
+    _check_keys(ctx, gains_raw, "controller.gains", spec)
+    gains = {}
+    for name, g in spec.items():
+        value = gains_raw.get(name, g.default)
+        gains[name] = _number(ctx, f"controller.gains.{name}", value, lo=g.lo, hi=g.hi,
+                              lo_open=True)
+    problem = WristDrive.check_gains(gains, rate)
+    if problem:
+        key, message = problem
+        raise ctx.fail(f"controller.gains.{key}", message)
+    return ControllerSpec(rate_hz=rate, gains=gains)
+
+
+def _output(ctx: _Ctx, data: dict, dt: float, control_rate: float) -> OutputSpec:
+    out = _table(ctx, data, "output")
+    _check_keys(ctx, out, "output", ("log_rate_hz", "rerun", "report"))
+    # Default: 50 Hz, or the nearest rate whose period is a whole number of steps.
+    default = 1.0 / (max(1, round(1.0 / (_DEFAULT_LOG_RATE * dt))) * dt)
+    rate = _number(ctx, "output.log_rate_hz", out.get("log_rate_hz", default), lo=0.0,
+                   hi=1.0 / dt, lo_open=True)
+    if not _whole_steps(rate, dt):
+        raise ctx.fail(
+            "output.log_rate_hz",
+            f"= {rate:g}: expected a rate whose period is a whole number of physics"
+            f" steps (timestep_s = {dt:g})",
+        )
+    return OutputSpec(
+        log_rate_hz=rate,
+        rerun=_boolean(ctx, "output.rerun", out.get("rerun", True)),
+        report=_boolean(ctx, "output.report", out.get("report", True)),
+    )
+
+
+def _expectations(ctx: _Ctx, data: dict) -> tuple[Expectation, ...]:
+    from auv_mj.runner import METRICS  # the runner owns the metric definitions
+
+    rows = data.get("expect", [])
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise ctx.fail("expect", "expected a list of [[expect]] tables")
+    out = []
+    for i, row in enumerate(rows, start=1):
+        key = f"expect[{i}]"
+        _check_keys(ctx, row, key, ("metric", "min", "max", "after_s"), required=("metric",))
+        metric = _string(ctx, f"{key}.metric", row["metric"])
+        if metric not in METRICS:
+            raise ctx.fail(
+                f"{key}.metric", f"= {_show(metric)}: unknown metric{_suggest(metric, METRICS)}"
+            )
+        lo = _number(ctx, f"{key}.min", row["min"]) if "min" in row else None
+        hi = _number(ctx, f"{key}.max", row["max"]) if "max" in row else None
+        if lo is None and hi is None:
+            raise ctx.fail(key, "expected 'min' and/or 'max'")
+        if lo is not None and hi is not None and lo > hi:
+            raise ctx.fail(f"{key}.min", f"= {lo:g}: expected at most max = {hi:g}")
+        after = _number(ctx, f"{key}.after_s", row.get("after_s", 0.0), lo=0.0)
+        out.append(Expectation(metric=metric, min=lo, max=hi, after_s=after))
+    return tuple(out)
+
+
+def scenario_from_dict(
+    data: dict[str, Any],
+    path: str | Path,
+    *,
+    duration: float | None = None,
+    seed: int | None = None,
+    rerun: bool | None = None,
+    report: bool | None = None,
+) -> Scenario:
+    """Validate a parsed scenario table (see :func:`load_scenario`)."""
+    path = Path(path)
+    ctx = _Ctx(path)
+    _check_keys(ctx, data, "", _TOP_KEYS,
+                required=("schema_version", "name", "description", "duration_s"))
+    version = data["schema_version"]
+    if isinstance(version, bool) or version != SCHEMA_VERSION:
+        raise ctx.fail("schema_version", f"= {_show(version)}: expected {SCHEMA_VERSION}")
+    name = _string(ctx, "name", data["name"])
+    if not _NAME_RE.match(name):
+        raise ctx.fail(
+            "name",
+            f"= {_show(name)}: expected letters, digits, '_', '-' or '.', starting with a"
+            " letter or digit (it names the run folder)",
+        )
+    description = _string(ctx, "description", data["description"]).strip()
+    if not description or "\n" in description:
+        raise ctx.fail("description", "expected a non-empty one-line string")
+    clamped = _boolean(ctx, "clamped", data.get("clamped", False))
+    vehicle, params = _vehicle(ctx, data, data.get("timestep_s"))
+    dt = params.simulation.timestep
+    duration_s = _number(ctx, "duration_s", data["duration_s"], lo=0.0,
+                         hi=_MAX_DURATION, lo_open=True)
+    if duration is not None:  # --duration
+        if not (_is_number(duration) and 0.0 < duration <= _MAX_DURATION):
+            raise ScenarioError(
+                f"--duration {duration!r}: expected a number > 0 and <= {_MAX_DURATION:g}"
+            )
+        duration_s = float(duration)
+    if duration_s < dt:
+        raise ctx.fail("duration_s", f"= {duration_s:g}: expected at least timestep_s = {dt:g}")
+    seed_value = _integer(ctx, "seed", data.get("seed", 0))
+    if seed is not None:  # --seed
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ScenarioError(f"--seed {seed!r}: expected an integer >= 0")
+        seed_value = seed
+    environment = _environment(ctx, data)
+    initial = _initial(ctx, data, params, clamped)
+    mission = _mission(ctx, data, params)
+    controller = _controller(ctx, data, dt)
+    output = _output(ctx, data, dt, controller.rate_hz)
+    if rerun is not None:
+        output = dataclasses.replace(output, rerun=rerun)
+    if report is not None:
+        output = dataclasses.replace(output, report=report)
+    expect = _expectations(ctx, data)
+    return Scenario(
+        path=path,
+        name=name,
+        description=description,
+        duration_s=duration_s,
+        timestep_s=dt,
+        seed=seed_value,
+        clamped=clamped,
+        vehicle=vehicle,
+        environment=environment,
+        initial=initial,
+        mission=mission,
+        controller=controller,
+        output=output,
+        expect=expect,
+        params=params,
+    )
+
+
+def load_scenario(
+    path: str | Path,
+    *,
+    duration: float | None = None,
+    seed: int | None = None,
+    rerun: bool | None = None,
+    report: bool | None = None,
+) -> Scenario:
+    """Read and validate a scenario file; nothing runs.
+
+    Args:
+        path: the TOML file.
+        duration: replaces ``duration_s`` (s), e.g. from ``auv-mj run --duration``.
+        seed: replaces ``seed``.
+        rerun: replaces ``output.rerun`` (``--no-rerun`` gives False).
+        report: replaces ``output.report`` (``--no-report`` gives False).
+
+    Raises:
+        ScenarioError: one line, ``FILE: key: expected ...``.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: expected a scenario file, not a folder") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc.reason}") from None
+    return scenario_from_dict(data, path, duration=duration, seed=seed, rerun=rerun,
+                              report=report)
+
+
+def bundled_scenarios() -> list[Path]:
+    """The scenario files shipped in ``scenarios/``, sorted by name."""
+    return sorted(paths.scenarios_dir().glob("*.toml"))
+
+
+def resolve_scenario_path(arg: str) -> Path:
+    """A scenario argument: a file path, or the stem of a bundled scenario (``smoke``)."""
+    p = Path(arg)
+    if p.exists() or p.suffix == ".toml" or "/" in arg:
+        return p
+    bundled = paths.scenarios_dir() / f"{arg}.toml"
+    return bundled if bundled.is_file() else p
+
+
+# --------------------------------------------------------------------------------------
+# Writing the resolved scenario
+# --------------------------------------------------------------------------------------
+def _value_out(v: Value) -> Any:
+    return dataclasses.asdict(v) if isinstance(v, Sine) else v
+
+
+def resolved_dict(s: Scenario) -> dict[str, Any]:
+    """The scenario as a TOML-layout dict with every default written out."""
+    env = s.environment
+    return {
+        "schema_version": s.schema_version,
+        "name": s.name,
+        "description": s.description,
+        "duration_s": s.duration_s,
+        "timestep_s": s.timestep_s,
+        "seed": s.seed,
+        "clamped": s.clamped,
+        "vehicle": {"params": s.vehicle.params, "overrides": dict(s.vehicle.overrides)},
+        "environment": {
+            "hydrodynamics": env.hydrodynamics,
+            "switches": dataclasses.asdict(env.switches),
+            "current": {
+                "velocity": list(env.current.velocity),
+                "shear": list(env.current.shear),
+                "amplitude": env.current.amplitude,
+                "period": env.current.period,
+            },
+        },
+        "initial": dataclasses.asdict(s.initial),
+        "mission": {
+            "command": [
+                {"t": c.t, "ramp_s": c.ramp_s,
+                 **{k: _value_out(v) for k, v in c.channels().items()}}
+                for c in s.mission
+            ]
+        },
+        "controller": {"rate_hz": s.controller.rate_hz, "gains": dict(s.controller.gains)},
+        "output": dataclasses.asdict(s.output),
+        "expect": [
+            {k: v for k, v in dataclasses.asdict(e).items() if v is not None}
+            for e in s.expect
+        ],
+    }
+
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else json.dumps(key)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"cannot write a non-finite number {v!r} to TOML")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _is_table_array(v: Any) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+
+def _emit(lines: list[str], table: dict, prefix: str, *, inline: bool = False) -> None:
+    """Scalars first, then sub-tables; with ``inline``, sub-tables are inline tables."""
+    def nested(v: Any) -> bool:
+        return (isinstance(v, dict) and not inline) or _is_table_array(v)
+
+    for k, v in table.items():
+        if not nested(v):
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+    for k, v in table.items():
+        name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
+        if isinstance(v, dict) and not inline:
+            lines.append("")
+            lines.append(f"[{name}]")
+            _emit(lines, v, name)
+        elif _is_table_array(v):
+            for row in v:
+                lines.append("")
+                lines.append(f"[[{name}]]")
+                _emit(lines, row, name, inline=True)
+
+
+def dumps_toml(data: dict[str, Any], header: str = "") -> str:
+    """Write a dict of TOML types as TOML text (tables after scalars, arrays of tables
+    as ``[[...]]``, tables inside arrays of plain values inline)."""
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    _emit(lines, data, "")
+    return "\n".join(lines).lstrip("\n") + "\n"

@@ -1,0 +1,203 @@
+"""Scenario schema: strict loading, exact one-line errors, the resolved round trip.
+
+Nothing here runs a simulation. The malformed corpus lives in
+``tests/data/bad_scenarios/``; each file's first line is ``# expect: <substring>``,
+the distinctive part of the message it must produce.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from auv_mj import paths
+from auv_mj.cli import main
+from auv_mj.environment import Current, HydroSwitches
+from auv_mj.runner import METRICS, MissionExecutor, WristDrive
+from auv_mj.scenario import (
+    Command,
+    ScenarioError,
+    Sine,
+    bundled_scenarios,
+    dumps_toml,
+    load_scenario,
+    resolved_dict,
+    scenario_from_dict,
+)
+
+BAD = Path(__file__).parent / "data" / "bad_scenarios"
+BAD_FILES = sorted(BAD.glob("*.toml"))
+
+
+def _expected(path: Path) -> str:
+    first = path.read_text().splitlines()[0]
+    assert first.startswith("# expect: "), f"{path.name} lacks its '# expect:' line"
+    return first.removeprefix("# expect: ")
+
+
+def test_the_corpus_is_large_enough():
+    assert len(BAD_FILES) >= 20
+
+
+@pytest.mark.parametrize("path", BAD_FILES, ids=[p.stem for p in BAD_FILES])
+def test_malformed_scenario_exits_2_with_its_message(path, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # a default run folder would land in ./runs
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err
+    assert err.endswith("\n") and err.count("\n") == 1, err  # one line
+    assert err.startswith(f"error: {path}: ")
+    assert _expected(path) in err
+    assert "Traceback" not in err and captured.out == ""
+    assert list(tmp_path.iterdir()) == []  # no run folder, no partial or failed one
+
+
+def test_a_missing_scenario_file(tmp_path, capsys):
+    missing = tmp_path / "nope.toml"
+    assert main(["check", str(missing)]) == 2
+    assert capsys.readouterr().err == f"error: {missing}: file not found\n"
+
+
+def test_check_reports_every_bad_file_and_runs_nothing(capsys):
+    files = [str(BAD / "unknown_top_key.toml"), str(paths.scenarios_dir() / "smoke.toml"),
+             str(BAD / "bad_schema_version.toml")]
+    assert main(["check", *files]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and "duraton_s" in err[0] and "schema_version = 2" in err[1]
+
+
+def test_check_accepts_every_bundled_scenario(capsys):
+    files = [str(p) for p in bundled_scenarios()]
+    assert main(["check", *files]) == 0
+    assert capsys.readouterr().out.count(": ok (") == len(files)
+
+
+def test_list_shows_each_bundled_scenario_with_its_description(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for p in bundled_scenarios():
+        sc = load_scenario(p)
+        assert sc.name == p.stem  # file and scenario share the name
+        assert any(line.startswith(p.stem) and sc.description in line for line in out.splitlines())
+
+
+@pytest.mark.parametrize("path", bundled_scenarios(), ids=lambda p: p.stem)
+def test_resolved_scenario_round_trips(path):
+    sc = load_scenario(path)
+    text = dumps_toml(resolved_dict(sc), header="resolved")
+    again = scenario_from_dict(tomllib.loads(text), path)
+    assert again == sc
+    assert again.params == sc.params
+
+
+def test_defaults_are_filled_in(params):
+    sc = load_scenario(paths.scenarios_dir() / "paper_mission_bench.toml")
+    assert sc.timestep_s == params.simulation.timestep
+    assert sc.controller.rate_hz == 1.0 / sc.timestep_s
+    assert sc.controller.gains == {k: g.default for k, g in WristDrive.GAINS.items()}
+    assert sc.initial.depth_m == params.simulation.home_depth
+    assert sc.environment.switches == HydroSwitches()
+    assert sc.environment.current == Current()
+    assert sc.output.log_rate_hz == 50.0 and sc.output.rerun and sc.output.report
+    assert set(resolved_dict(sc)) >= {"vehicle", "environment", "initial", "mission",
+                                      "controller", "output", "expect"}
+
+
+def _minimal(**extra) -> dict:
+    return {"schema_version": 1, "name": "t", "description": "d", "duration_s": 1.0, **extra}
+
+
+def test_vehicle_shorthand_overrides_and_timestep(tmp_path, params):
+    data = _minimal(
+        timestep_s=0.0005,
+        vehicle={"params": "auv", "overrides": {"hull": {"buoyancy_ratio": 1.01},
+                                               "wrist.alpha2_deg": 85.0}},
+    )
+    sc = scenario_from_dict(data, tmp_path / "s.toml")
+    assert sc.params.hull.buoyancy_ratio == 1.01
+    assert math.isclose(math.degrees(sc.params.wrist.alpha2), 85.0)
+    assert sc.params.simulation.timestep == sc.timestep_s == 0.0005
+    assert sc.vehicle.overrides == {"hull.buoyancy_ratio": 1.01, "wrist.alpha2_deg": 85.0}
+    shorthand = scenario_from_dict(_minimal(vehicle="auv"), tmp_path / "s.toml")
+    assert shorthand.vehicle.params == "auv" and shorthand.params == params
+
+
+def test_relative_params_path_is_resolved_against_the_scenario(tmp_path):
+    (tmp_path / "v").mkdir()
+    (tmp_path / "v" / "p.toml").write_text(paths.default_params_file().read_text())
+    sc = scenario_from_dict(_minimal(vehicle="v/p.toml"), tmp_path / "s.toml")
+    assert Path(sc.vehicle.params) == (tmp_path / "v" / "p.toml").resolve()
+
+
+def test_command_line_overrides_are_validated(tmp_path):
+    path = tmp_path / "s.toml"
+    sc = scenario_from_dict(_minimal(), path, duration=0.25, seed=7, rerun=False)
+    assert (sc.duration_s, sc.seed, sc.output.rerun) == (0.25, 7, False)
+    with pytest.raises(ScenarioError, match=r"^--duration -1: expected a number > 0"):
+        scenario_from_dict(_minimal(), path, duration=-1)
+    with pytest.raises(ScenarioError, match=r"^--seed -2: expected an integer >= 0"):
+        scenario_from_dict(_minimal(), path, seed=-2)
+
+
+def test_cli_rejects_bad_option_values(capsys):
+    assert main(["run", "smoke", "--duration", "-1"]) == 2
+    assert "--duration: expected a number > 0" in capsys.readouterr().err
+
+
+def test_every_metric_is_documented():
+    assert all(m.doc for m in METRICS.values())
+    assert len(METRICS) >= 15
+
+
+# --------------------------------------------------------------------------------------
+# Mission semantics
+# --------------------------------------------------------------------------------------
+def test_hold_last_value_and_ramps():
+    ex = MissionExecutor((
+        Command(t=0.0, screw_rpm=100.0),
+        Command(t=1.0, ramp_s=2.0, screw_rpm=300.0, delta_r_deg=10.0),
+        Command(t=4.0, delta_d_deg=-5.0),
+    ))
+    assert ex.value("screw_rpm", 0.5) == 100.0
+    assert ex.value("delta_r_deg", 0.5) == 0.0  # before any row sets it
+    assert math.isclose(ex.value("screw_rpm", 2.0), 200.0)  # raised cosine: halfway at mid-ramp
+    assert math.isclose(ex.value("delta_r_deg", 2.0), 5.0)
+    assert ex.value("screw_rpm", 3.0) == 300.0
+    assert ex.value("screw_rpm", 10.0) == 300.0 and ex.value("delta_r_deg", 10.0) == 10.0
+    assert ex.value("delta_d_deg", 3.9) == 0.0 and ex.value("delta_d_deg", 4.0) == -5.0
+
+
+def test_sine_values_and_duct_spin_integration():
+    sine = Sine(amplitude=20.0, frequency_hz=0.25, phase_deg=90.0, offset=1.0)
+    ex = MissionExecutor((Command(t=0.0, delta_r_deg=sine, duct_spin_rpm=60.0),))
+    assert math.isclose(ex.value("delta_r_deg", 0.0), 21.0)
+    assert math.isclose(ex.value("delta_r_deg", 2.0), -19.0)
+    for k in range(1, 1001):
+        spin = ex.advance_spin(k * 1e-3)
+    assert math.isclose(spin, 2 * math.pi, rel_tol=1e-12)  # 60 rpm for 1 s
+
+
+def test_the_schema_reference_names_every_switch_gain_and_metric():
+    import dataclasses
+
+    text = (paths.scenarios_dir() / "README.md").read_text()
+    names = [f.name for f in dataclasses.fields(HydroSwitches)]
+    names += list(WristDrive.GAINS) + list(METRICS)
+    names += [p.name for p in bundled_scenarios()]
+    missing = [n for n in names if f"`{n}" not in text and f"{n} =" not in text]
+    assert missing == []
+
+
+def test_the_complete_example_in_the_schema_reference_loads(tmp_path):
+    text = (paths.scenarios_dir() / "README.md").read_text()
+    block = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "example.toml"
+    path.write_text(block)
+    sc = load_scenario(path)
+    assert sc.name == "turn_demo" and len(sc.mission) == 2 and len(sc.expect) == 1
+    assert sc.vehicle.overrides == {"hull.buoyancy_ratio": 1.01, "wrist.alpha2_deg": 85.0}
+    assert isinstance(sc.mission[1].delta_d_deg, Sine)

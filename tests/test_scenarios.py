@@ -1,0 +1,98 @@
+"""Every bundled scenario runs (shortened) through the CLI and leaves a complete run folder.
+
+The folder is checked file by file: the resolved scenario loads back, the time series
+has its columns with units, the summary's metrics are finite, and the ``.rrd`` reads
+back with rerun's own reader with the expected entity paths.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from auv_mj.cli import main
+from auv_mj.geometry import VehicleGeometry
+from auv_mj.recording import entity_paths
+from auv_mj.runner import METRICS, read_csv
+from auv_mj.scenario import bundled_scenarios, load_scenario
+
+DURATION = 0.3  # s: 300 physics steps
+
+COLUMNS = {
+    "t_s", "hull_x_m", "hull_y_m", "hull_z_m", "depth_m", "roll_deg", "pitch_deg",
+    "heading_deg", "hull_u_m_s", "hull_p_rad_s", "speed_m_s", "cmd_delta_r_deg",
+    "cmd_delta_d_deg", "cmd_duct_spin_rpm", "cmd_spin_deg", "ref_delta_r_deg", "saturated",
+    "delta_r_deg", "delta_d_deg", "spin_deg", "thrust_error_deg", "thrust_axis_z",
+    "theta1_rad", "theta2_rad", "theta3_rad", "theta1_ref_rad", "theta3_rate_rad_s",
+    "theta2_error_rad", "motor1_torque_nm", "cmd_screw_rpm", "screw_cmd_rad_s",
+    "screw_speed_rad_s", "screw_motor_torque_nm", "closure_leg2_rad", "closure_wrist_rad",
+    "closure_drive_rad", "current_y_m_s",
+}
+
+
+def _rerun_cli() -> str | None:
+    return shutil.which("rerun", path=str(Path(sys.executable).parent))
+
+
+@pytest.mark.parametrize("path", bundled_scenarios(), ids=lambda p: p.stem)
+def test_bundled_scenario_runs_and_leaves_a_complete_folder(path, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--duration", str(DURATION)]) == 0
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    assert captured.out.startswith(f"{path.stem}: ok -> {out}")
+    files = {p.name for p in out.iterdir()}
+    assert files == {"scenario.resolved.toml", "timeseries.csv", "summary.json",
+                     "recording.rrd", "report.png"}
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no partial or failed folder
+
+    resolved = load_scenario(out / "scenario.resolved.toml")
+    original = load_scenario(path, duration=DURATION)
+    assert resolved.replace(path=original.path) == original
+
+    series = read_csv(out / "timeseries.csv")
+    assert COLUMNS <= set(series), COLUMNS - set(series)
+    n = len(series["t_s"])
+    assert n == round(DURATION * original.output.log_rate_hz) + 1  # t = 0 .. duration
+    assert math.isclose(series["t_s"][-1], DURATION, abs_tol=1e-9)
+    if original.environment.hydrodynamics:
+        assert any(c.startswith("force_") for c in series)  # the simulator's force terms
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["metrics"]) == set(METRICS)
+    assert all(isinstance(v, float) and math.isfinite(v) for v in summary["metrics"].values())
+    assert summary["passed"] is True and all(e["passed"] for e in summary["expectations"])
+    assert set(summary["versions"]) >= {"auv_mj", "mujoco", "numpy", "rerun"}
+    assert summary["real_time_factor"] > 0 and summary["wall_time_s"] > 0
+    assert summary["duration_s"] == DURATION and summary["steps"] == round(DURATION / 1e-3)
+
+    from rerun.chunk import RrdReader
+
+    found = set(RrdReader(out / "recording.rrd").store().schema().entity_paths())
+    groups = {c: "x" for c in series}  # only the names matter here
+    bodies = VehicleGeometry.from_params(original.params).bodies
+    expected = {p for p in entity_paths(bodies, groups) if not p.startswith("/plots/")}
+    expected |= {"/plots/pose/depth_m", "/plots/thrust/delta_r_deg",
+                 "/plots/wrist/theta1_rad", "/plots/closure/closure_wrist_rad",
+                 "/plots/screw/screw_speed_rad_s"}
+    assert expected <= found, expected - found
+    n_plots = sum(p.startswith("/plots/") for p in found)
+    assert n_plots == len(series) - 1  # every column but the time
+
+
+@pytest.mark.skipif(_rerun_cli() is None, reason="the rerun CLI is not in the venv")
+def test_rerun_verifies_the_recording(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "smoke", "--out", str(out), "--duration", "0.1", "--no-report"]) == 0
+    env = dict(os.environ, HOME=str(tmp_path))  # the rerun CLI writes config under $HOME
+    run = subprocess.run([_rerun_cli(), "rrd", "verify", str(out / "recording.rrd")],
+                         capture_output=True, text=True, env=env, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert "verified without error" in run.stdout + run.stderr
