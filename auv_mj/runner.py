@@ -136,18 +136,18 @@ class WristDrive:
         return None
 
     def update(self, theta_ref: np.ndarray, rate_ref: np.ndarray) -> None:
-        """Write the wrist motor torques for this control period into ``data.ctrl``."""
+        """Write the wrist motor voltages for this control period into ``data.ctrl``."""
         self._err = self._pd.apply(theta_ref, rate_ref)
 
     def signals(self) -> dict[str, float]:
         """Controller signals for the time series (name with unit -> value)."""
         ctrl = self.sim.data.ctrl[self.sim.wrist_motor_ids]
-        return {f"motor{i + 1}_torque_nm": float(ctrl[i]) for i in range(3)}
+        return {f"motor{i + 1}_voltage_v": float(ctrl[i]) for i in range(3)}
 
     @classmethod
     def signal_names(cls) -> list[str]:
         """Names :meth:`signals` returns, in order."""
-        return [f"motor{i + 1}_torque_nm" for i in range(3)]
+        return [f"motor{i + 1}_voltage_v" for i in range(3)]
 
 
 # --------------------------------------------------------------------------------------

@@ -31,7 +31,7 @@ COLUMNS = {
     "cmd_delta_d_deg", "cmd_duct_spin_rpm", "cmd_spin_deg", "ref_delta_r_deg", "saturated",
     "delta_r_deg", "delta_d_deg", "spin_deg", "thrust_error_deg", "thrust_axis_z",
     "theta1_rad", "theta2_rad", "theta3_rad", "theta1_ref_rad", "theta3_rate_rad_s",
-    "theta2_error_rad", "motor1_torque_nm", "cmd_screw_rpm", "screw_cmd_rad_s",
+    "theta2_error_rad", "motor1_voltage_v", "cmd_screw_rpm", "screw_cmd_rad_s",
     "screw_speed_rad_s", "screw_motor_torque_nm", "closure_leg2_rad", "closure_wrist_rad",
     "closure_drive_rad", "current_y_m_s",
 }
