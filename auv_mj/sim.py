@@ -26,7 +26,7 @@ from auv_mj.geometry import VehicleGeometry
 from auv_mj.mjcf import names as N
 from auv_mj.mjcf.build import build_spec
 from auv_mj.params import VehicleParams, default_params
-from auv_mj.rotations import hinge_angle, rot_x, rot_y, rot_z, rotation_angle
+from auv_mj.rotations import cross3, hinge_angle, rot_axis, rot_x, rot_y, rot_z, rotation_angle
 from auv_mj.wrist import R_BODY_WRIST
 
 __all__ = ["Simulator", "AssemblyError"]
@@ -208,8 +208,7 @@ class Simulator:
         out = []
         for i in (1, 2):
             Rd = self.body_rotation(N.WRIST_DISTAL[i])
-            c = float(np.clip((Rd @ v0[i]) @ (Rp @ v0[i]), -1.0, 1.0))
-            out.append(math.acos(c) if c < 1 - 1e-14 else _small_angle(Rd @ v0[i], Rp @ v0[i]))
+            out.append(_small_angle(Rd @ v0[i], Rp @ v0[i]))
         a = self.body_rotation(N.YOKE)[:, 2]
         b = self.body_rotation(N.SCREW)[:, 2]
         out.append(_small_angle(a, b))
@@ -306,8 +305,8 @@ class Simulator:
         for i in range(3):
             R_prox = rot_z(theta[i] - theta0[i])
             mid = hinge_angle(w0[i], v0[i], R_prox.T @ R @ v0[i])
-            R_dist = R_prox @ _rot(w0[i], mid)
-            probe = np.cross(v0[i], z)  # any vector normal to v_i0
+            R_dist = R_prox @ rot_axis(w0[i], mid)
+            probe = cross3(v0[i], z)  # any vector normal to v_i0
             dist = hinge_angle(v0[i], probe, R_dist.T @ R @ probe)
             d.qpos[self._qadr[N.WRIST_MIDDLE[i]]] = mid
             d.qpos[self._qadr[N.WRIST_PLATFORM_JOINTS[i]]] = dist
@@ -324,13 +323,6 @@ class Simulator:
         d.qpos[self._qadr[N.SCREW_JOINT]] = screw
 
 
-def _rot(axis, angle):
-    from auv_mj.rotations import rot_axis
-
-    return rot_axis(axis, angle)
-
-
 def _small_angle(a: np.ndarray, b: np.ndarray) -> float:
     """Angle between two unit vectors, accurate for tiny angles."""
-    c = np.cross(a, b)
-    return math.atan2(float(np.linalg.norm(c)), float(a @ b))
+    return math.atan2(float(np.linalg.norm(cross3(a, b))), float(a @ b))
