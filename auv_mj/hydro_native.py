@@ -189,7 +189,7 @@ def _compiler() -> str:
 def _command(cc: str, mjlib: Path, output: Path) -> list[str]:
     include = Path(mujoco.__file__).resolve().parent / "include"
     return [
-        cc, "-O2", "-shared", "-fPIC", "-std=c99",
+        cc, "-O2", "-shared", "-fPIC", "-std=c11",
         # IEEE semantics, one rounding per operation, as in Python (no fused
         # multiply-adds, no fast-math): the results then match the Python hook's.
         "-ffp-contract=off", "-fno-fast-math",
@@ -217,9 +217,9 @@ def _build(cc: str, mjlib: Path) -> Path:
         probe = tempfile.NamedTemporaryFile(dir=target_dir, delete=True)
         probe.close()
     except OSError:
-        # An unwritable home (some CI runners): a private temporary cache instead.
-        target_dir = Path(tempfile.gettempdir()) / f"auv_mj-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
-        target_dir.mkdir(parents=True, exist_ok=True)
+        # An unwritable home (some CI runners): a fresh private folder for this process
+        # (never a predictable shared path, from which a planted library could load).
+        target_dir = Path(tempfile.mkdtemp(prefix="auv_mj-"))
     target = target_dir / name
     if target.is_file():
         return target
@@ -244,7 +244,10 @@ def _build(cc: str, mjlib: Path) -> Path:
 
 
 def _load(path: Path, mjlib: Path) -> ctypes.CDLL:
-    lib = ctypes.CDLL(str(path))
+    # PyDLL: calls keep the GIL. The C code never touches Python and runs for a few
+    # microseconds from inside the step's callback, where releasing and retaking the
+    # GIL around it would only add cost.
+    lib = ctypes.PyDLL(str(path))
     counts = (ctypes.c_int * 3)()
     lib.auv_hydro_layout.argtypes = [ctypes.c_void_p]
     lib.auv_hydro_layout.restype = ctypes.c_int

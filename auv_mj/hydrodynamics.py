@@ -437,11 +437,17 @@ class HydroHook:
         self._res = np.zeros(6)
         self._still = not self.switches.current or self.current == type(self.current)()
         self._buoyancy = c.rho * c.gravity * c.volume
-        self._terms: dict[str, object] = {}
-        if not self.switches.restoring:
-            m.opt.gravity[:] = 0.0  # this simulator's own model; weight and buoyancy off
+        self._terms: dict[str, object] = {}  # [native] behind the `terms` property
         self._native, self._native_model = None, m  # [native]
         self.use_native(native)
+
+    def configure_model(self, model: mujoco.MjModel) -> None:
+        """Set what the switches decide inside the model itself: with ``restoring``
+        off, MuJoCo's gravity too (weight and buoyancy go together). The owner of the
+        model calls this once (:class:`~auv_mj.sim.Simulator` does); the hook never
+        edits a model behind its owner's back."""
+        if not self.switches.restoring:
+            model.opt.gravity[:] = 0.0
 
     # ---- [native] the compiled implementation (auv_mj/_hydro_c/hydro.c) --------------
     @property

@@ -110,6 +110,7 @@ class Simulator:
             self.hydro = HydroHook(
                 self.model, self.params, environment, geometry=self.geometry
             )
+            self.hydro.configure_model(self.model)
             self.add_hook(self.hydro)
         self.reset()
 

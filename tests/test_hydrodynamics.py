@@ -35,6 +35,7 @@ class HullAlone:
         self.model = build_spec(self.params, hull_only=True).compile()
         self.data = mujoco.MjData(self.model)
         self.hook = HydroHook(self.model, self.params, env, added_mass=added_mass)
+        self.hook.configure_model(self.model)
         hooks.register(self.model, self.hook)
         hooks.track(self.data)
         mujoco.mj_forward(self.model, self.data)
