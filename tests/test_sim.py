@@ -45,3 +45,16 @@ def test_reaction_of_the_screw_drive_lands_on_the_hull():
         mujoco.mj_subtreeVel(sim.model, sim.data)
         L = sim.data.subtree_angmom[1]
         assert np.allclose(L, 0.0, atol=1e-6 * np.abs(sim.data.qvel).max())
+
+
+def test_same_inputs_give_bit_identical_trajectories_with_hydrodynamics():
+    from auv_mj.environment import Current, Environment
+
+    env = Environment(current=Current(velocity=(0.2, -0.1, 0.0), shear=(0.01, 0, 0),
+                                      amplitude=0.2, period=3.0))
+    runs = []
+    for _ in range(2):
+        with Simulator(environment=env) as sim:
+            run_coning(sim, ConingMotion(), duration=0.3)
+            runs.append(np.concatenate([sim.data.qpos, sim.data.qvel]))
+    assert np.array_equal(runs[0], runs[1])
