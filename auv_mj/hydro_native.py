@@ -13,7 +13,10 @@ computation in C costs about a microsecond. This module
   (with an rpath to it), so that the loaded library shares the Python module's
   libmujoco instance (:func:`library` checks that ``mj_version`` resolves to one
   address in both);
-* binds it to one hook's packed parameters (:func:`bind`).
+* binds it to one hook's packed parameters (:func:`bind`), and describes the binding
+  as a :class:`NativeEntry` for the C ``mjcb_control`` dispatcher that the same library
+  holds (``_hydro_c/dispatch.c``, driven by :mod:`auv_mj.hooks`), which calls the hook
+  without entering Python.
 
 ``AUV_MJ_NO_NATIVE=1`` in the environment makes hooks that did not ask for the native
 code explicitly use Python. When the library cannot be built (no compiler, a compile
@@ -44,6 +47,7 @@ import numpy as np
 __all__ = [
     "ENV_DISABLE",
     "Layout",
+    "NativeEntry",
     "NativeUnavailable",
     "bind",
     "cache_dir",
@@ -57,7 +61,8 @@ __all__ = [
 
 ENV_DISABLE = "AUV_MJ_NO_NATIVE"
 SOURCE_DIR = Path(__file__).resolve().parent / "_hydro_c"
-_SOURCES = ("hydro.c", "layout.h")
+_SOURCES = ("hydro.c", "dispatch.c", "layout.h")
+_COMPILED = ("hydro.c", "dispatch.c")
 # Measured by benchmarks/step_cost.py (RK4, 1 ms step, nv = 19); quoted in the warning.
 _SLOWDOWN = (
     "the Python hook costs about 150 us per call (about 0.6 ms per RK4 step, a real-time "
@@ -194,7 +199,8 @@ def _command(cc: str, mjlib: Path, output: Path) -> list[str]:
         # multiply-adds, no fast-math): the results then match the Python hook's.
         "-ffp-contract=off", "-fno-fast-math",
         "-I", str(include), "-I", str(SOURCE_DIR),
-        str(SOURCE_DIR / "hydro.c"),
+        "-pthread",  # dispatch.c's lock
+        *(str(SOURCE_DIR / name) for name in _COMPILED),
         "-o", str(output),
         # The exact file of the wheel; the rpath lets the loader find it by itself.
         str(mjlib), f"-Wl,-rpath,{mjlib.parent}",
@@ -271,6 +277,23 @@ def _load(path: Path, mjlib: Path) -> ctypes.CDLL:
     lib.auv_hydro.restype = None
     lib.auv_hydro_bound.argtypes = [ctypes.c_void_p] * 2
     lib.auv_hydro_bound.restype = None
+    # dispatch.c (used by auv_mj.hooks)
+    p = ctypes.c_void_p
+    for name, argtypes, restype in (
+        ("auv_dispatch", [p, p], None),
+        ("auv_dispatch_set_fallback", [p], None),
+        ("auv_dispatch_set_model", [p, ctypes.c_int, p], ctypes.c_int),
+        ("auv_dispatch_remove_model", [p], None),
+        ("auv_dispatch_track", [p], ctypes.c_int),
+        ("auv_dispatch_untrack", [p], None),
+        ("auv_dispatch_clear", [], None),
+        ("auv_dispatch_untracked", [], ctypes.c_longlong),
+        ("auv_dispatch_set_pending", [ctypes.c_int], None),
+        ("auv_dispatch_route", [p], ctypes.c_int),
+        ("auv_dispatch_counts", [p], None),
+    ):
+        fn = getattr(lib, name)
+        fn.argtypes, fn.restype = argtypes, restype
     return lib
 
 
@@ -318,6 +341,25 @@ def unavailable_reason() -> str | None:
 # --------------------------------------------------------------------------------------
 # Binding
 # --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NativeEntry:
+    """A compiled hook as the C dispatcher calls it: ``fn(m, d, prm, iprm, terms)``.
+
+    Attributes:
+        fn: address of the C function (``void fn(const mjModel*, mjData*, const double*
+            prm, const int* iprm, double* terms)``).
+        prm, iprm, terms: addresses of its arrays.
+        owner: the objects that own that memory; whoever stores the addresses keeps
+            ``owner`` alive as long as it may use them.
+    """
+
+    fn: int
+    prm: int
+    iprm: int
+    terms: int
+    owner: object
+
+
 class _Bound(ctypes.Structure):
     _fields_ = [("m", ctypes.c_void_p), ("prm", ctypes.c_void_p),
                 ("iprm", ctypes.c_void_p), ("terms", ctypes.c_void_p)]
@@ -348,20 +390,30 @@ def bind(prm: np.ndarray, iprm: np.ndarray, model: mujoco.MjModel | None = None)
         bound = _Bound(model._address, p_prm, p_iprm, p_terms)
         fast = lib.auv_hydro_bound
         p_bound = ctypes.addressof(bound)
-        # [data object, its address]: the object is held, so the address stays valid.
-        last = [None, 0]
+        # (data object, its address), one tuple read and replaced whole: threads (a
+        # multi-threaded mujoco.rollout through the ctypes dispatcher) may interleave
+        # here, and each must use its own data's address. The object is held, so the
+        # address stays valid.
+        last = [(None, 0)]
 
         def native(m, d):
             if m is not model:
                 general(m._address, d._address, p_prm, p_iprm, p_terms)
                 return
-            if d is not last[0]:
-                last[0], last[1] = d, d._address
-            fast(last[1], p_bound)
+            obj, address = last[0]
+            if d is not obj:
+                address = d._address
+                last[0] = (d, address)
+            fast(address, p_bound)
 
     # Keep everything the C side points at alive with the callable.
     native.prm, native.iprm, native.terms, native.bound = prm, iprm, terms, bound
     native.model = model
+    # The same computation for the C dispatcher (auv_mj.hooks): no Python per call.
+    native.entry = NativeEntry(
+        fn=ctypes.cast(general, ctypes.c_void_p).value, prm=p_prm, iprm=p_iprm,
+        terms=p_terms, owner=(prm, iprm, terms),
+    )
     return native
 
 

@@ -465,23 +465,37 @@ class HydroHook:
 
         Returns:
             Whether the compiled implementation is now in use. It runs on the
-            parameters packed now (:meth:`pack`).
+            parameters packed now (:meth:`pack`). The switch is one assignment (a step
+            running meanwhile, e.g. a ``mujoco.rollout`` thread, uses the old or the new
+            implementation, never neither); when it raises, nothing changed.
         """
         from auv_mj import hydro_native
 
-        self._native = None
+        new = None
         if native is not False:
             prm, iprm = self.pack()
-            self._native = hydro_native.native_for(
+            new = hydro_native.native_for(
                 prm, iprm, required=native is True, model=self._native_model
             )
-            if self._native is not None:
+            if new is not None:
                 lay = hydro_native.layout().terms
                 self._calls_slot = lay["CALLS"][0]
                 self._term_slots = tuple(
                     (key, *lay[key.upper()]) for key in self._term_keys()
                 )
+        self._native = new
+        from auv_mj import hooks
+
+        hooks._hook_changed(self)  # the C dispatcher's table follows the switch
         return self._native is not None
+
+    def native_entry(self):
+        """[native] The compiled hook as :mod:`auv_mj.hooks`' C dispatcher calls it (a
+        :class:`auv_mj.hydro_native.NativeEntry`), or None when ``__call__`` runs Python
+        (or a subclass overrides it): then the dispatcher calls this hook from Python."""
+        if self._native is None or type(self).__call__ is not HydroHook.__call__:
+            return None
+        return self._native.entry
 
     def _term_keys(self) -> list[str]:
         """[native] The keys the Python path fills in ``terms`` (fixed by the switches)."""

@@ -2,17 +2,25 @@
 
 The loop, per physics step of ``scenario.timestep_s``:
 
-1. every control period (``controller.rate_hz``) the :class:`MissionExecutor` turns
-   the mission's current command (thrust pan ``delta_r``, tilt ``delta_d``, duct spin
-   angle integrated from ``duct_spin_rpm``) into a platform orientation
-   (:func:`auv_mj.wrist.orientation`), saturates its tilt (``wrist.saturate``), solves
-   the inverse kinematics continuing from the previous solution, and hands the
-   actuator references to the :class:`WristDrive`; the screw speed command goes to
-   ``data.ctrl[sim.screw_motor_id]`` in rad/s;
+1. every control period (``controller.rate_hz``) :class:`_Loop` takes the mission's
+   command (thrust pan ``delta_r``, tilt ``delta_d``, screw speed, and the duct spin
+   angle: the integral of ``duct_spin_rpm`` plus, with ``controller.trim``, the spin
+   rate of the roll controller :class:`auv_mj.trim.TrimController`), and the
+   :class:`auv_mj.planner.WristPlanner` turns it into actuator set-points (inverse
+   kinematics with the paper's branch rule, workspace and dexterity limits, rate and
+   acceleration feed-forward by differencing, ``controller.spin_mode``); the
+   :class:`WristDrive` turns those into the wrist motors' armature voltages (the
+   servo of :mod:`auv_mj.servo`, or the stand-in joint PD with ``kind = "ideal"``);
+   the screw speed command goes to ``data.ctrl[sim.screw_motor_id]`` in rad/s;
 2. every log period (``output.log_rate_hz``) one row of the time series is sampled
-   (states, commands, drive signals, closure errors, and the simulator's
-   ``force_terms()`` if it has them) and the recorder captures the body poses;
+   (states, commands, drive and trim signals, the paper's propeller-axis error,
+   closure errors, and the simulator's ``force_terms()`` if it has them) and the
+   recorder captures the body poses;
 3. ``sim.step()``.
+
+The plant: the simulator of :func:`build_simulator`, plus the Stribeck drop of the wrist
+joints' dry friction (:class:`auv_mj.servo.StribeckFriction`) whenever the vehicle's
+``[servo] coulomb_friction`` is below its ``static_friction``.
 
 The run folder (``timeseries.csv``, ``summary.json``, ``scenario.resolved.toml``,
 ``recording.rrd``, ``report.png``) is built in a hidden ``.<name>.partial`` folder
@@ -20,9 +28,10 @@ next to the target and renamed into place at the end. A run that raises leaves
 ``<name>.failed/`` with ``error.txt`` (and whatever partial files there were) instead.
 
 The controller seam: :class:`WristDrive` is the only place that writes the wrist
-motors' ``ctrl``. Today it wraps the stiff joint PD of :mod:`auv_mj.bench`; the servo
-controller (issue 4) replaces its body and its :attr:`WristDrive.GAINS`, which the
-scenario loader uses to validate ``[controller.gains]``.
+motors' ``ctrl``. Its option lists (:attr:`WristDrive.GAINS` for the stand-in,
+:attr:`WristDrive.SERVO` for the servo, :attr:`WristDrive.TRIM` for the trim
+controller) are what the scenario loader validates ``[controller.gains]``,
+``[controller.servo]`` and ``[controller.trim_gains]`` against.
 
 Metrics (:data:`METRICS`) are computed from the logged samples, so their time
 resolution is the log rate.
@@ -52,13 +61,26 @@ from auv_mj import hooks
 from auv_mj import wrist as wk
 from auv_mj.bench import JointPD
 from auv_mj.environment import Environment
+from auv_mj.hydrodynamics import PlantCoefficients, duct_fin_torque, ring_wing_force
 from auv_mj.mjcf import names as N
+from auv_mj.mjcf.servo import motor_currents
+from auv_mj.planner import (
+    AxisPlaneError,
+    Setpoint,
+    WristPlanner,
+    condition_number,
+    jacobian_fast,
+)
 from auv_mj.rotations import rot_x, rot_y, rot_z
 from auv_mj.scenario import CHANNELS, Command, Scenario, Sine, dumps_toml, resolved_dict
+from auv_mj.servo import ServoGains, StribeckFriction, WristServo
 from auv_mj.sim import Simulator
+from auv_mj.trim import DuctTorqueModel, TrimController, TrimGains
 
 __all__ = [
     "GainSpec",
+    "OptionSpec",
+    "DRIVE_KINDS",
     "WristDrive",
     "MissionExecutor",
     "Metric",
@@ -93,35 +115,173 @@ class GainSpec:
     doc: str
 
 
-class WristDrive:
-    """Drives the three wrist actuators towards their references.
+@dataclass(frozen=True)
+class OptionSpec:
+    """One entry of ``[controller.servo]`` or ``[controller.trim_gains]``.
 
-    This is the seam for the servo controller of issue 4. Today it is the stiff joint
-    PD with rate feed-forward of :class:`auv_mj.bench.JointPD` (natural frequency
-    ``wrist_bandwidth_hz``, critical damping, on the reflected rotor inertia),
-    evaluated once per control period and held in between. A real servo replaces
-    :meth:`update` (motor voltage, current loop, lead corrector of Table I), lists its
-    own :attr:`GAINS`, and reports its internal signals in :meth:`signals`; the runner
-    and the scenario schema need no other change.
+    Attributes:
+        default: the value when the file leaves it out; None for a number taken from
+            the vehicle (``vehicle_key`` of ``[servo]``).
+        type: ``"number"`` (in [lo, hi], lo exclusive when ``lo_open``), ``"choice"``
+            (one of ``choices``) or ``"bool"``.
+        unit, doc: for the schema reference.
+    """
+
+    default: Any
+    type: str
+    doc: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] = ()
+    vehicle_key: str | None = None
+
+
+DRIVE_KINDS = ("servo", "ideal")
+"""``controller.kind``: ``"servo"`` (the paper's servo, :mod:`auv_mj.servo`) or
+``"ideal"`` (the stiff stand-in joint PD of :class:`auv_mj.bench.JointPD`)."""
+
+_G = ServoGains.__dataclass_fields__
+_T = TrimGains.__dataclass_fields__
+
+
+def _num(name, doc, unit, lo, hi, *, lo_open=False, fields=_G, **kw) -> OptionSpec:
+    return OptionSpec(default=kw.pop("default", fields[name].default), type="number",
+                      doc=doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, **kw)
+
+
+class WristDrive:
+    """Drives the three wrist actuators towards the planner's set-points.
+
+    ``kind = "servo"`` (default): :class:`auv_mj.servo.WristServo`, the lead-corrector
+    servo of paper Table I closed on the motor-shaft angle (S2) with the feed-forwards
+    and the dry-friction compensation of :class:`auv_mj.servo.ServoGains`, run at the
+    control rate with the voltage held in between. Its options are
+    ``[controller.servo]`` (:attr:`SERVO`); ``load_feedforward`` adds the paper's S_m
+    compensation of the disturbance torques: the wrist's static loads at the measured
+    state (weights, the duct's hydrodynamic force and torque; ``_Loop._load_torque``)
+    carried to the joints by -J^T.
+
+    ``kind = "ideal"``: the stand-in, the stiff joint PD with rate feed-forward of
+    :class:`auv_mj.bench.JointPD` (natural frequency ``wrist_bandwidth_hz``, critical
+    damping on the reflected rotor inertia, the reference taken at the end of the
+    control period), close to ideal actuators.
 
     Args:
         sim: the simulator.
+        kind: one of :data:`DRIVE_KINDS`.
         gains: every key of :attr:`GAINS` (the loader fills in defaults).
+        servo: every key of :attr:`SERVO`.
         period: control period (s).
     """
 
     GAINS: dict[str, GainSpec] = {
         "wrist_bandwidth_hz": GainSpec(
             default=20.0, lo=0.0, hi=200.0, unit="Hz",
-            doc="natural frequency of the stand-in joint PD (critically damped)",
+            doc="natural frequency of the stand-in joint PD (critically damped;"
+                " kind = \"ideal\")",
         ),
     }
 
-    def __init__(self, sim: Simulator, *, gains: dict[str, float], period: float):
+    SERVO: dict[str, OptionSpec] = {
+        "amplifier_gain": _num(
+            "amplifier_gain", "K_a, V per rad of feedback error; 0.2 with motor-shaft"
+            " feedback is S2 (20 V/rad at the joint), 0.805 is S4 (80.5 V/rad)", "V/rad",
+            0.0, 100.0, lo_open=True, default=None, vehicle_key="amplifier_gain"),
+        "feedback": OptionSpec(
+            "motor", "choice", "error on the motor-shaft angle (S2) or the paper's"
+            " literal joint angle (S1, 100x slower)", choices=("motor", "joint")),
+        "discretization": OptionSpec(
+            "tustin", "choice", "discretization of the lead corrector",
+            choices=("tustin", "zoh")),
+        "velocity_feedforward": _num(
+            "velocity_feedforward", "fraction of the back-EMF and viscous voltage fed"
+            " forward from the set-point rate (0: the paper's pure error loop)", "-",
+            0.0, 2.0),
+        "acceleration_feedforward": _num(
+            "acceleration_feedforward", "fraction of the inertia current fed forward"
+            " from the set-point acceleration", "-", 0.0, 2.0),
+        "inductance_feedforward": _num(
+            "inductance_feedforward", "fraction of L di/dt of the feed-forward current",
+            "-", 0.0, 2.0),
+        "load_feedforward": OptionSpec(
+            False, "bool", "feed forward the wrist's static loads (weight of the links,"
+            " platform, duct and screw; the duct's side force, drag and water torque)"
+            " carried to the joints by -J^T: the paper's S_m compensation of Q_c"),
+        "friction_compensation": _num(
+            "friction_compensation", "c_f, fraction of the Coulomb friction compensated"
+            " (paper 5.2: 0.8)", "-", 0.0, 2.0),
+        "friction_source": OptionSpec(
+            "reference", "choice", "direction of the friction compensation: the"
+            " set-point rate or the measured rate", choices=("reference", "measured")),
+        "friction_velocity": _num(
+            "friction_velocity", "width of the compensation's smooth sign (motor shaft)",
+            "rad/s", 0.0, 1000.0, lo_open=True),
+        "integral_time": _num(
+            "integral_time", "T_i of an integral action (0: none, as the paper)", "s",
+            0.0, 100.0),
+        "tracking_time": _num(
+            "tracking_time", "T_t of the integral's back-calculation anti-windup"
+            " (0: sqrt(T_i (T1 - T2)))", "s", 0.0, 100.0),
+        "anti_windup": OptionSpec(True, "bool", "back-calculation anti-windup of the"
+                                  " integral"),
+    }
+
+    TRIM: dict[str, OptionSpec] = {
+        "kp": _num("kp", "roll-angle gain, as a roll torque demand", "N m/rad", 0.0, 1e4,
+                   fields=_T),
+        "ki": _num("ki", "roll integral gain", "N m/(rad s)", 0.0, 1e4, fields=_T),
+        "kd": _num("kd", "roll-rate gain", "N m s/rad", 0.0, 1e4, fields=_T),
+        "feedforward": OptionSpec(True, "bool", "the duct-torque model's spin that"
+                                  " cancels the screw torque (eq. 5.1's n term)"),
+        "max_spin_rpm": _num("max_spin_rpm", "limit of the trim's duct spin", "rpm", 0.0,
+                             600.0, lo_open=True, fields=_T),
+        "max_accel_rpm_s": _num("max_accel_rpm_s", "limit of the rate of change of the"
+                                " trim's duct spin", "rpm/s", 0.0, 1e4, lo_open=True,
+                                fields=_T),
+        "bandwidth": _num("bandwidth", "natural frequency of the trim's critically damped"
+                          " output filter", "rad/s", 0.0, 1e3, lo_open=True, fields=_T),
+        "min_flow": _num("min_flow", "floor on the duct's axial flow in the feedback's"
+                         " torque sensitivity", "m/s", 0.0, 10.0, lo_open=True, fields=_T),
+    }
+
+    def __init__(self, sim: Simulator, *, kind: str = "servo",
+                 gains: dict[str, float] | None = None, servo: dict[str, Any] | None = None,
+                 period: float):
+        if kind not in DRIVE_KINDS:
+            raise ValueError(f"kind = {kind!r}: expected one of {', '.join(DRIVE_KINDS)}")
         self.sim = sim
+        self.kind = kind
         self.period = period
-        self._pd = JointPD(sim, gains["wrist_bandwidth_hz"])
-        self._err = np.zeros(3)
+        gains = {k: g.default for k, g in self.GAINS.items()} | dict(gains or {})
+        opts = self.servo_options(sim.params, servo or {})
+        self.load_feedforward = bool(opts.pop("load_feedforward"))
+        s = sim.params.servo
+        self._vs = s.supply_voltage
+        self._gear = s.gear_ratio
+        self._servo = None
+        self._pd = None
+        if kind == "servo":
+            self.gains = ServoGains.from_params(s, rate_hz=1.0 / period, **opts)
+            self._servo = WristServo(sim, self.gains)
+        else:
+            self.gains = None
+            self._pd = JointPD(sim, gains["wrist_bandwidth_hz"])
+        self._sat = 0
+
+    @classmethod
+    def servo_options(cls, params, servo: dict[str, Any]) -> dict[str, Any]:
+        """Every :attr:`SERVO` option, the vehicle's values for the unset ones."""
+        out = {}
+        for name, spec in cls.SERVO.items():
+            if name in servo:
+                out[name] = servo[name]
+            elif spec.vehicle_key:
+                out[name] = getattr(params.servo, spec.vehicle_key)
+            else:
+                out[name] = spec.default
+        return out
 
     @staticmethod
     def check_gains(gains: dict[str, float], rate_hz: float) -> tuple[str, str] | None:
@@ -135,19 +295,54 @@ class WristDrive:
             )
         return None
 
-    def update(self, theta_ref: np.ndarray, rate_ref: np.ndarray) -> None:
-        """Write the wrist motor voltages for this control period into ``data.ctrl``."""
-        self._err = self._pd.apply(theta_ref, rate_ref)
+    def update(self, sp, rate=None, load_torque=None) -> None:
+        """Write the wrist motor voltages for this control period into ``data.ctrl``.
+
+        Args:
+            sp: the planner's :class:`~auv_mj.planner.Setpoint`, or (as before the
+                planner) the actuator angle references themselves (rad), with ``rate``.
+            rate: the rate references (rad/s) when ``sp`` is an array of angles.
+            load_torque: expected joint load torques (N m) for the servo's
+                feed-forward, or None.
+        """
+        if isinstance(sp, Setpoint):
+            theta, rate, accel = sp.theta, sp.rate, sp.accel
+        else:
+            theta = np.asarray(sp, dtype=float)
+            rate = np.zeros(3) if rate is None else np.asarray(rate, dtype=float)
+            accel = None
+        if self._servo is not None:
+            self._servo.apply(theta, rate, accel,
+                              load_torque if self.load_feedforward else None)
+            self._sat = int(self._servo.controller.saturated.sum())
+        else:
+            self._pd.apply(theta + rate * self.period, rate)
+            ctrl = self.sim.data.ctrl[self.sim.wrist_motor_ids]
+            self._sat = int((np.abs(ctrl) >= self._vs * (1 - 1e-12)).sum())
 
     def signals(self) -> dict[str, float]:
-        """Controller signals for the time series (name with unit -> value)."""
-        ctrl = self.sim.data.ctrl[self.sim.wrist_motor_ids]
-        return {f"motor{i + 1}_voltage_v": float(ctrl[i]) for i in range(3)}
+        """Drive signals for the time series (name with unit -> value)."""
+        sim = self.sim
+        ids = sim.wrist_motor_ids
+        ctrl = sim.data.ctrl[ids]
+        amps = motor_currents(sim.model, sim.data, ids)
+        torque = sim.data.actuator_force[ids] * self._gear
+        out = {}
+        for i in range(3):
+            out[f"motor{i + 1}_voltage_v"] = float(ctrl[i])
+        for i in range(3):
+            out[f"motor{i + 1}_current_a"] = float(amps[i])
+        for i in range(3):
+            out[f"motor{i + 1}_torque_nm"] = float(torque[i])
+        out["servo_saturated"] = float(self._sat)
+        return out
 
     @classmethod
     def signal_names(cls) -> list[str]:
         """Names :meth:`signals` returns, in order."""
-        return [f"motor{i + 1}_voltage_v" for i in range(3)]
+        return ([f"motor{i}_voltage_v" for i in (1, 2, 3)]
+                + [f"motor{i}_current_a" for i in (1, 2, 3)]
+                + [f"motor{i}_torque_nm" for i in (1, 2, 3)] + ["servo_saturated"])
 
 
 # --------------------------------------------------------------------------------------
@@ -254,6 +449,10 @@ def _mean(col):
     return lambda a, m: float(np.mean(a[col][m]))
 
 
+def _motors_absmax(suffix):
+    return lambda a, m: float(max(np.abs(a[f"motor{i}_{suffix}"][m]).max() for i in (1, 2, 3)))
+
+
 def _tracking(a, m):
     return float(max(np.abs(a[f"theta{i}_error_rad"][m]).max() for i in (1, 2, 3)))
 
@@ -297,6 +496,34 @@ METRICS: dict[str, Metric] = {
     "distance_m": _M("path length travelled (m)", _distance),
     "final_screw_speed_rad_s": _M(
         "shaft speed at the last sample (rad/s)", _final("screw_speed_rad_s")),
+    "max_axis_error_deg": _M(
+        "largest |propeller-axis error| out of the plane of the ideal trajectory (paper"
+        " sec. 6.1; deg)", _absmax("axis_error_deg")),
+    "rms_axis_error_deg": _M("rms of that error (deg)", _rms("axis_error_deg")),
+    "max_desired_axis_error_deg": _M(
+        "largest angle between the achieved axis and the thrust direction the mission"
+        " asked for, before the limits and the paper spin mode's precession (deg)",
+        _max("desired_axis_error_deg")),
+    "max_condition_number": _M(
+        "largest condition number of the commanded wrist pose",
+        _max("condition_number")),
+    "max_achieved_condition_number": _M(
+        "largest condition number of the wrist pose actually reached",
+        _max("achieved_condition_number")),
+    "rate_limited_fraction": _M(
+        "fraction of samples whose rate or acceleration feed-forward was clipped (the"
+        " command asked more of the joints than they can do)", _mean("rate_limited")),
+    "max_servo_current_a": _M(
+        "largest |armature current| of the three wrist motors (A)", _motors_absmax("current_a")),
+    "max_servo_voltage_v": _M(
+        "largest |armature voltage| of the three wrist motors (V)", _motors_absmax("voltage_v")),
+    "servo_saturation_fraction": _M(
+        "fraction of samples with a wrist motor's voltage clamped (supply or current limit)",
+        lambda a, m: float(np.mean(a["servo_saturated"][m] > 0))),
+    "mean_roll_deg": _M("mean roll (deg)", _mean("roll_deg")),
+    "mean_duct_rate_rpm": _M(
+        "mean measured duct spin relative to the hull about its axis (rpm)",
+        _mean("duct_rate_rpm")),
 }
 """Metric name -> definition; the names ``[[expect]]`` accepts."""
 
@@ -334,12 +561,20 @@ class DivergenceError(RuntimeError):
 
 
 def build_simulator(scenario: Scenario) -> Simulator:
-    """The :class:`Simulator` a scenario asks for, in its initial state."""
+    """The :class:`Simulator` a scenario asks for, in its initial state.
+
+    The wrist joints get the Stribeck drop of their dry friction
+    (:class:`auv_mj.servo.StribeckFriction`) when ``[servo] coulomb_friction`` is below
+    ``static_friction``; without it the joints slide at the breakaway level.
+    """
     env = scenario.environment
     environment = (
         Environment(switches=env.switches, current=env.current) if env.hydrodynamics else None
     )
     sim = Simulator(scenario.params, clamped=scenario.clamped, environment=environment)
+    s = scenario.params.servo
+    if s.coulomb_friction < s.static_friction:
+        sim.add_hook(StribeckFriction(s, sim.actuated_dof))
     _set_initial_pose(sim, scenario)
     return sim
 
@@ -423,6 +658,16 @@ def _force_columns(terms: dict[str, Any]) -> list[tuple[str, str, int]]:
     return cols
 
 
+def _cross(a, b) -> list[float]:
+    """a x b for 3-sequences of floats (np.cross costs ~30 us on 3-vectors)."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle between two unit vectors (deg), accurate for small angles."""
+    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
+
+
 class _Sampler:
     """Reads one time-series row from the simulator and the loop's state."""
 
@@ -445,6 +690,8 @@ class _Sampler:
         if not callable(self.force_terms):
             self.force_terms = None
         self.force_cols = _force_columns(self.force_terms()) if self.force_terms else []
+        self.plane_error = AxisPlaneError()
+        self.platform = sim.body_ids[N.WRIST_PLATFORM]
         self.columns: list[tuple[str, str]] = (
             [("t_s", "time")]
             + [(c, "pose") for c in ("hull_x_m", "hull_y_m", "hull_z_m", "depth_m",
@@ -456,10 +703,16 @@ class _Sampler:
                 "cmd_delta_r_deg", "cmd_delta_d_deg", "cmd_duct_spin_rpm", "cmd_spin_deg",
                 "ref_delta_r_deg", "ref_delta_d_deg", "saturated",
                 "delta_r_deg", "delta_d_deg", "spin_deg", "thrust_error_deg",
+                "axis_error_deg", "axis_lag_deg", "desired_axis_error_deg",
                 "thrust_axis_x", "thrust_axis_y", "thrust_axis_z")]
+            + [(c, "planner") for c in ("condition_number", "achieved_condition_number",
+                                        "tilt_limited", "dexterity_limited",
+                                        "rate_limited")]
             + [(f"theta{i}_{q}", "wrist") for q in ("rad", "ref_rad", "rate_rad_s", "error_rad")
                for i in (1, 2, 3)]
             + [(c, "drive") for c in WristDrive.signal_names()]
+            + [(c, "trim") for c in ("trim_spin_rpm", "trim_ff_rpm", "trim_fb_rpm",
+                                     "duct_rate_rpm")]
             + [(c, "screw") for c in ("cmd_screw_rpm", "screw_cmd_rad_s", "screw_speed_rad_s",
                                       "screw_rel_speed_rad_s", "screw_motor_torque_nm")]
             + [(c, "closure") for c in ("closure_leg2_rad", "closure_leg3_rad",
@@ -488,10 +741,27 @@ class _Sampler:
         v_body = R.T @ v_world
         Rp = sim.platform_rotation()
         dr, dd, spin = wk.thrust_angles(Rp)
-        n_ref = loop.R_ref[:, 2]
-        err = math.degrees(math.atan2(np.linalg.norm(np.cross(n_ref, Rp[:, 2])),
-                                      float(n_ref @ Rp[:, 2])))
+        n = Rp[:, 2]
+        sp = loop.setpoint
+        if sp is not None:
+            # the commanded axis at this instant (the set-point is at most a control
+            # period old: continue it at its rate)
+            rate = sp.axis_rate
+            n_ref = sp.R[:, 2] + rate * (t - sp.t)
+            n_ref = n_ref / np.linalg.norm(n_ref)
+            n_des = sp.R_desired[:, 2]
+            flags = (sp.condition, condition_number(sim.wrist, sim.wrist_angles, Rp),
+                     float(sp.tilt_limited), float(sp.dexterity_limited),
+                     float(sp.rate_limited))
+        else:
+            n_ref, rate, n_des = loop.R_ref[:, 2], np.zeros(3), loop.R_ref[:, 2]
+            flags = (math.nan, math.nan, 0.0, 0.0, 0.0)
+        err = _angle_deg(n_ref, n)
+        perp, along = self.plane_error(n_ref, rate, n)
         axis = sim.thrust_axis_world()
+        w_rel = d.cvel[self.platform][:3] - R @ w_body  # platform relative to the hull
+        duct_rate = float(w_rel @ axis) / _RPM
+        trim = loop.trim_out
         theta = sim.wrist_angles
         rates = sim.wrist_rates
         closure = sim.closure_angles()
@@ -504,10 +774,15 @@ class _Sampler:
             math.degrees(loop.ref_angles[0]), math.degrees(loop.ref_angles[1]),
             1.0 if loop.saturated else 0.0,
             math.degrees(dr), math.degrees(dd), math.degrees(spin), err,
+            perp, along, _angle_deg(n_des, n),
             *axis.tolist(),
+            *flags,
             *theta.tolist(), *loop.theta_ref.tolist(), *rates.tolist(),
             *(loop.theta_ref - theta).tolist(),
             *loop.drive.signals().values(),
+            *((trim.spin_rate / _RPM, trim.feedforward / _RPM, trim.feedback / _RPM)
+              if trim is not None else (0.0, 0.0, 0.0)),
+            duct_rate,
             loop.cmd["screw_rpm"], loop.cmd["screw_rpm"] * _RPM,
             float(d.qvel[self.shaft_dof]), float(d.qvel[self.screw_dof]),
             float(d.actuator_force[sim.screw_motor_id]),
@@ -524,52 +799,202 @@ class _Sampler:
 
 
 class _Loop:
-    """The control state: the command in effect, the references, the drive."""
+    """The control state: the command in effect, the planner, the drive and the trim."""
 
     def __init__(self, sim: Simulator, scenario: Scenario):
+        ctl = scenario.controller
         self.sim = sim
         self.period = scenario.control_every * scenario.timestep_s
         self.mission = MissionExecutor(scenario.mission)
-        self.drive = WristDrive(sim, gains=scenario.controller.gains, period=self.period)
+        self.drive = WristDrive(sim, kind=ctl.kind, gains=ctl.gains, servo=ctl.servo,
+                                period=self.period)
+        s = sim.params.servo
+        self.planner = WristPlanner(
+            sim.wrist, spin_mode=ctl.spin_mode, max_condition=ctl.max_condition,
+            step=self.period,
+            # what the joints can do: the no-load speed and the current-limited
+            # acceleration on the reflected rotor inertia (for rate_limited)
+            max_rate=s.supply_voltage / (s.back_emf_constant * s.gear_ratio),
+            max_accel=s.current_limit * s.torque_constant / (s.rotor_inertia * s.gear_ratio),
+        )
+        self.coefficients = (
+            sim.hydro.coefficients if sim.hydro is not None
+            else PlantCoefficients.from_params(sim.params, sim.geometry)
+        )
+        self.trim = None
+        if ctl.trim:
+            self.trim = TrimController(self.coefficients, TrimGains(**ctl.trim_gains),
+                                       self.period)
+        self.duct_model = DuctTorqueModel(self.coefficients)
+        sw = sim.environment.switches if sim.environment is not None else None
+        self._duct_torque_on = bool(sw and sw.duct_torque and sw.propeller)
+        self._duct_forces_on = bool(sw and sw.duct_forces)
+        # The static-load feed-forward's bodies (see _load_torque).
+        b = sim.body_ids
+        group = [N.WRIST_PLATFORM, N.DUCT, N.SCREW, N.YOKE, *N.WRIST_DISTAL,
+                 *[x for x in N.WRIST_BEARING if x]]
+        self._group = np.array([b[x] for x in group])
+        self._group_mass = sim.model.body_mass[self._group].copy()
+        self._group_total = float(self._group_mass.sum())
+        self._prox = np.array([b[x] for x in N.WRIST_PROXIMAL])
+        self._prox_mass = sim.model.body_mass[self._prox].copy()
+        sid = mujoco.mjtObj.mjOBJ_SITE
+        self._centre = mujoco.mj_name2id(sim.model, sid, N.WRIST_CENTRE)
+        self._duct_site = mujoco.mj_name2id(sim.model, sid, N.DUCT_CENTRE)
+        self._res = np.zeros(6)
+        self._current = (sim.environment.current
+                         if sim.environment is not None and sw.current else None)
         self.cmd = {c: 0.0 for c in CHANNELS}
-        self.spin = 0.0
+        self.spin = 0.0  # rad, duct spin angle: mission integral + trim integral
+        self.trim_angle = 0.0  # rad, the trim's part of it
+        self.trim_rate = 0.0  # rad/s, the trim's spin rate at the last update
+        self.trim_accel = 0.0  # rad/s^2, its rate of change over the current period
         self.saturated = False
         self.saturated_ticks = 0
         self.ticks = 0
+        m = sim.model
+        self._free = None
+        if not scenario.clamped:
+            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, N.HULL_FREE)
+            self._free = int(m.jnt_dofadr[jid])
+        self._shaft = sim._vadr[N.SHAFT_JOINT]
         # Start assembled at the command for t = 0, so a non-zero first command is not
         # a step for the loops.
-        R0, _ = self._reference(0.0)
-        self.theta_ref = sim.wrist.ik(R0, prev=sim.wrist_angles)
+        self.cmd = {c: self.mission.value(c, 0.0) for c in CHANNELS}
+        Rd = self.planner.desired(*self._angles(0.0, 0.0))
+        R0, theta0, *_ = self.planner.limit(Rd, sim.wrist_angles)
         if not np.allclose(R0, np.eye(3), atol=1e-15):
-            sim.set_wrist(self.theta_ref, R=R0)  # (this zeroes qvel)
+            sim.set_wrist(theta0, R=R0)  # (this zeroes qvel)
+        self.planner.reset(theta0)
         _set_initial_velocity(sim, scenario)
+        self.setpoint: Setpoint | None = None
         self.R_ref = R0
         self.ref_angles = wk.thrust_angles(R0)
+        self.trim_out = None
 
-    def _reference(self, t: float) -> tuple[np.ndarray, bool]:
+    # -- the command ----------------------------------------------------------------
+    def _angles(self, t: float, spin: float) -> tuple[float, float, float]:
+        ms = self.mission
+        return (math.radians(ms.value("delta_r_deg", t)),
+                math.radians(ms.value("delta_d_deg", t)), spin)
+
+    def _command(self, t: float):
+        """command(tau) for the planner: the channels at tau (not before 0) and the
+        spin angle continued from t by the trapezoid of the spin rate."""
+        ms = self.mission
+        spin0 = self.spin
+        rate0 = ms.value("duct_spin_rpm", t) * _RPM
+        trim, trim_acc = self.trim_rate, self.trim_accel
+        here = self._angles(t, spin0)
+
+        def command(tau: float) -> tuple[float, float, float]:
+            if tau == t:
+                return here
+            tc = max(tau, 0.0)
+            dt = tau - t
+            rate1 = ms.value("duct_spin_rpm", tc) * _RPM
+            return self._angles(
+                tc, spin0 + dt * (0.5 * (rate0 + rate1) + trim + 0.5 * trim_acc * dt))
+
+        return command
+
+    # -- measurements ---------------------------------------------------------------
+    def measure(self) -> tuple[float, float, float, float]:
+        """(roll rad, roll rate rad/s, screw speed rev/s, surge through the water m/s)."""
+        sim, d = self.sim, self.sim.data
+        R = d.xmat[sim.body_ids[N.HULL]].reshape(3, 3)
+        roll = math.atan2(R[2, 1], R[2, 2])
+        if self._free is not None:
+            v = d.qvel[self._free: self._free + 3]
+            p = float(d.qvel[self._free + 3])
+        else:
+            v, p = np.zeros(3), 0.0
+        if self._current is not None:
+            depth = -float(d.xpos[sim.body_ids[N.HULL]][2])
+            v = v - np.asarray(self._current.at(float(d.time), depth))
+        u = float(R[:, 0] @ v)
+        n_rev = float(d.qvel[self._shaft]) / (2.0 * math.pi)
+        return roll, p, n_rev, u
+
+    def _load_torque(self, sp: Setpoint, n_rev: float, u: float) -> np.ndarray | None:
+        """The joint torques that hold the wrist's static loads (the paper's S_m
+        compensation of the disturbance torques Q_c), at the measured state.
+
+        Loads on the platform side, as a torque about the mechanism centre O: the
+        weight of the platform, the duct, the screw, the leg-2/3 bearings, the yoke and
+        (approximately: they are shared with the proximal links) the distal links;
+        the duct's ring-wing side force and drag at its centre; its water torque q_d
+        about its axis (the trim model at the measured screw speed, surge speed and
+        duct spin). They reach the joints as -J^T tau (J at the set-point). The
+        proximal links' own weight acts about the actuator axis directly.
+        """
+        if not self.drive.load_feedforward:
+            return None
+        sim = self.sim
+        m, d = sim.model, sim.data
+        O = d.site_xpos[self._centre]
+        g = m.opt.gravity.tolist()
+        # sum of r x (m g) = (sum of m r) x g: one cross product for the whole group
+        moment = (self._group_mass @ d.xipos[self._group] - self._group_total * O).tolist()
+        tau = _cross(moment, g)
+        n = sim.thrust_axis_world()
+        if self._duct_forces_on:
+            res = self._res
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._duct_site, res, 0)
+            v = res[3:].copy()
+            if self._current is not None:
+                v -= np.asarray(self._current.at(float(d.time), -float(O[2])))
+            F = ring_wing_force(self.coefficients, n.tolist(), v.tolist())
+            t_f = _cross((d.site_xpos[self._duct_site] - O).tolist(), F)
+            tau = [a + b for a, b in zip(tau, t_f)]
+        if self._duct_torque_on:
+            _, Q, vx = self.duct_model.operating_point(n_rev, u)
+            w_abs = float(d.cvel[sim.body_ids[N.WRIST_PLATFORM]][:3] @ n)
+            q = duct_fin_torque(self.coefficients, Q, vx, w_abs)
+            tau = [a + q * b for a, b in zip(tau, n.tolist())]
+        R_wW = d.xmat[sim.body_ids[N.HULL]].reshape(3, 3) @ wk.R_BODY_WRIST
+        J = jacobian_fast(sim.wrist, sp.theta, sp.R)
+        joint = -(J.T @ (R_wW.T @ np.array(tau)))
+        u_axis = R_wW[:, 2].tolist()
+        rel = (d.xipos[self._prox] - O).tolist()
+        for i in range(3):  # the proximal links' weight about the actuator axis
+            t_i = _cross(rel[i], g)
+            joint[i] -= self._prox_mass[i] * (t_i[0] * u_axis[0] + t_i[1] * u_axis[1]
+                                              + t_i[2] * u_axis[2])
+        return joint
+
+    # -- one period -----------------------------------------------------------------
+    def control(self) -> None:
+        """One control period: the trim, the set-points for now, the drive, the screw."""
+        sim = self.sim
+        t = float(sim.data.time)
         ms = self.mission
         self.cmd = {c: ms.value(c, t) for c in CHANNELS}
-        self.spin = ms.advance_spin(t)
-        R = wk.orientation(math.radians(self.cmd["delta_r_deg"]),
-                           math.radians(self.cmd["delta_d_deg"]), self.spin)
-        R_sat, saturated = self.sim.wrist.saturate(R)
-        self.saturated = saturated
-        return R_sat, saturated
-
-    def control(self) -> None:
-        """One control period: reference for its end, IK, drive, screw command."""
-        sim = self.sim
-        t = float(sim.data.time) + self.period
-        R, saturated = self._reference(t)
-        theta = sim.wrist.ik(R, prev=self.theta_ref)
-        rate = (theta - self.theta_ref) / self.period
-        self.theta_ref = theta
-        self.R_ref = R
-        self.ref_angles = wk.thrust_angles(R)
-        self.drive.update(theta, rate)
+        # Spin angle at t: the mission's integral and the trim's (its rate was held
+        # over the last period).
+        if self.ticks:
+            T = self.period
+            self.trim_angle += self.trim_rate * T + 0.5 * self.trim_accel * T * T
+        self.spin = ms.advance_spin(t) + self.trim_angle
+        roll, p, n_rev, u = self.measure()
+        if self.trim is not None:
+            self.trim_out = self.trim.update(roll, p, n_rev, u)
+            self.trim_rate = self.trim_out.spin_rate
+            self.trim_accel = self.trim_out.spin_accel
+        sp = self.planner.plan(t, self._command(t))
+        self.setpoint = sp
+        self.R_ref = sp.R
+        self.ref_angles = wk.thrust_angles(sp.R)
+        self.saturated = sp.saturated
+        self.drive.update(sp, self._load_torque(sp, n_rev, u))
         sim.data.ctrl[sim.screw_motor_id] = self.cmd["screw_rpm"] * _RPM
         self.ticks += 1
-        self.saturated_ticks += saturated
+        self.saturated_ticks += sp.saturated
+
+    @property
+    def theta_ref(self) -> np.ndarray:
+        """The actuator set-points in effect (rad)."""
+        return self.setpoint.theta if self.setpoint is not None else self.planner.theta
 
 
 def _set_initial_velocity(sim: Simulator, scenario: Scenario) -> None:

@@ -176,14 +176,32 @@ class InitialState:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """``[controller]``: the control rate and the wrist drive's gains.
+    """``[controller]``: the control rate, the wrist drive, the planner and the trim.
 
-    The gains table is validated against the drive's own list
-    (:attr:`auv_mj.runner.WristDrive.GAINS`); every known gain is filled in.
+    The option tables are validated against the drive's own lists
+    (:attr:`auv_mj.runner.WristDrive.GAINS`, ``.SERVO`` and ``.TRIM``); every known
+    option is filled in.
+
+    Attributes:
+        rate_hz: control rate (Hz) of the planner, the servo and the trim.
+        kind: ``"servo"`` (the paper's servo) or ``"ideal"`` (the stand-in joint PD).
+        spin_mode: ``"axis"`` (spin about the duct's own axis) or ``"paper"`` (the same
+            angle added to all three actuators).
+        max_condition: bound on the commanded pose's condition number.
+        trim: the roll (trim) controller adds its duct spin to the mission's.
+        gains: ``[controller.gains]``, the stand-in's.
+        servo: ``[controller.servo]``, the servo's options.
+        trim_gains: ``[controller.trim_gains]``.
     """
 
     rate_hz: float
     gains: dict[str, float] = field(default_factory=dict)
+    kind: str = "servo"
+    spin_mode: str = "axis"
+    max_condition: float = 8.0
+    trim: bool = False
+    servo: dict[str, Any] = field(default_factory=dict)
+    trim_gains: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -541,11 +559,39 @@ def _mission(ctx: _Ctx, data: dict, params: VehicleParams) -> tuple[Command, ...
     return tuple(out)
 
 
-def _controller(ctx: _Ctx, data: dict, dt: float) -> ControllerSpec:
-    from auv_mj.runner import WristDrive  # the drive owns its gain list
+def _options(ctx: _Ctx, table: dict, prefix: str, specs: dict, params: VehicleParams) -> dict:
+    """Validate an option table against :class:`auv_mj.runner.OptionSpec` entries and
+    fill in every default (the vehicle's value for ``vehicle_key`` options)."""
+    _check_keys(ctx, table, prefix, specs)
+    out: dict[str, Any] = {}
+    for name, spec in specs.items():
+        key = f"{prefix}.{name}"
+        if name not in table:
+            out[name] = (getattr(params.servo, spec.vehicle_key) if spec.vehicle_key
+                         else spec.default)
+            continue
+        value = table[name]
+        if spec.type == "bool":
+            out[name] = _boolean(ctx, key, value)
+        elif spec.type == "choice":
+            text = _string(ctx, key, value)
+            if text not in spec.choices:
+                raise ctx.fail(key, f"= {_show(text)}: expected one of "
+                                    + ", ".join(f'"{c}"' for c in spec.choices))
+            out[name] = text
+        else:
+            out[name] = _number(ctx, key, value, lo=spec.lo, hi=spec.hi,
+                                lo_open=spec.lo_open)
+    return out
+
+
+def _controller(ctx: _Ctx, data: dict, dt: float, params: VehicleParams) -> ControllerSpec:
+    from auv_mj.planner import SPIN_MODES, WristPlanner
+    from auv_mj.runner import DRIVE_KINDS, WristDrive  # the drive owns its option lists
 
     ctl = _table(ctx, data, "controller")
-    _check_keys(ctx, ctl, "controller", ("rate_hz", "gains"))
+    _check_keys(ctx, ctl, "controller", ("rate_hz", "kind", "spin_mode", "max_condition",
+                                         "trim", "gains", "servo", "trim_gains"))
     rate = _number(ctx, "controller.rate_hz", ctl.get("rate_hz", 1.0 / dt), lo=0.0, lo_open=True)
     if not _whole_steps(rate, dt):
         raise ctx.fail(
@@ -553,6 +599,25 @@ def _controller(ctx: _Ctx, data: dict, dt: float) -> ControllerSpec:
             f"= {rate:g}: expected a rate whose period is a whole number of physics"
             f" steps (timestep_s = {dt:g})",
         )
+    choices = {}
+    for key, options, default in (("kind", DRIVE_KINDS, "servo"),
+                                  ("spin_mode", SPIN_MODES, "axis")):
+        value = _string(ctx, f"controller.{key}", ctl.get(key, default))
+        if value not in options:
+            raise ctx.fail(f"controller.{key}", f"= {_show(value)}: expected one of "
+                                                + ", ".join(f'"{o}"' for o in options))
+        choices[key] = value
+    max_condition = _number(ctx, "controller.max_condition", ctl.get("max_condition", 8.0),
+                            lo=1.0, hi=1e6, lo_open=True)
+    from auv_mj.wrist import SphericalWrist
+
+    try:  # the same wrist as geometry.VehicleGeometry builds
+        WristPlanner(SphericalWrist(params.wrist.alpha1, params.wrist.alpha2),
+                     max_condition=max_condition)
+    except ValueError as exc:
+        raise ctx.fail("controller.max_condition", f"= {max_condition:g}: "
+                       + str(exc).split(": ", 1)[1]) from None
+    trim = _boolean(ctx, "controller.trim", ctl.get("trim", False))
     gains_raw = _table(ctx, ctl, "gains", "controller")
     spec = WristDrive.GAINS
     _check_keys(ctx, gains_raw, "controller.gains", spec)
@@ -565,7 +630,13 @@ def _controller(ctx: _Ctx, data: dict, dt: float) -> ControllerSpec:
     if problem:
         key, message = problem
         raise ctx.fail(f"controller.gains.{key}", message)
-    return ControllerSpec(rate_hz=rate, gains=gains)
+    servo = _options(ctx, _table(ctx, ctl, "servo", "controller"), "controller.servo",
+                     WristDrive.SERVO, params)
+    trim_gains = _options(ctx, _table(ctx, ctl, "trim_gains", "controller"),
+                          "controller.trim_gains", WristDrive.TRIM, params)
+    return ControllerSpec(rate_hz=rate, gains=gains, kind=choices["kind"],
+                          spin_mode=choices["spin_mode"], max_condition=max_condition,
+                          trim=trim, servo=servo, trim_gains=trim_gains)
 
 
 def _output(ctx: _Ctx, data: dict, dt: float, control_rate: float) -> OutputSpec:
@@ -662,7 +733,7 @@ def scenario_from_dict(
     environment = _environment(ctx, data)
     initial = _initial(ctx, data, params, clamped)
     mission = _mission(ctx, data, params)
-    controller = _controller(ctx, data, dt)
+    controller = _controller(ctx, data, dt, params)
     output = _output(ctx, data, dt, controller.rate_hz)
     if rerun is not None:
         output = dataclasses.replace(output, rerun=rerun)
@@ -775,7 +846,16 @@ def resolved_dict(s: Scenario) -> dict[str, Any]:
                 for c in s.mission
             ]
         },
-        "controller": {"rate_hz": s.controller.rate_hz, "gains": dict(s.controller.gains)},
+        "controller": {
+            "rate_hz": s.controller.rate_hz,
+            "kind": s.controller.kind,
+            "spin_mode": s.controller.spin_mode,
+            "max_condition": s.controller.max_condition,
+            "trim": s.controller.trim,
+            "gains": dict(s.controller.gains),
+            "servo": dict(s.controller.servo),
+            "trim_gains": dict(s.controller.trim_gains),
+        },
         "output": dataclasses.asdict(s.output),
         "expect": [
             {k: v for k, v in dataclasses.asdict(e).items() if v is not None}

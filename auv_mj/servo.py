@@ -423,6 +423,7 @@ class StribeckFriction:
 
     def __init__(self, servo: ServoParams, dofs):
         self.dofs = np.asarray(dofs, dtype=int)
+        self._dof_list = [int(i) for i in self.dofs]
         ir = servo.gear_ratio
         self.amplitude = ir * (servo.static_friction - servo.coulomb_friction)  # N m
         self.inv_ws = ir / servo.stribeck_velocity  # per joint rad/s
@@ -434,7 +435,16 @@ class StribeckFriction:
         return self.amplitude * np.sign(w) * -np.expm1(-x * x)
 
     def __call__(self, model, data) -> None:
-        data.qfrc_passive[self.dofs] += self.torque(data.qvel[self.dofs])
+        # The same as ``torque`` in plain floats: this runs in every RK4 stage, where
+        # three numpy calls on 3-vectors cost several times the arithmetic.
+        qv, qf = data.qvel, data.qfrc_passive
+        amp, k = self.amplitude, self.inv_ws
+        for i in self._dof_list:
+            w = qv[i]
+            if w != 0.0:
+                x = w * k
+                f = -amp * math.expm1(-x * x)
+                qf[i] += f if w > 0.0 else -f
 
 
 @dataclass

@@ -10,11 +10,19 @@ Prints, measured in one run on this machine:
 * the cost with the hydrodynamics hook in its Python (reference) and in its compiled
   implementation (:mod:`auv_mj.hydro_native`): ratio to the bare step, the hook's cost
   per step against both baselines, per call (RK4 calls it 4 times per step), and the
-  real-time factor at the model's step; then the native hook's speed-up.
+  real-time factor at the model's step; then the native hook's speed-up;
+* the no-op and the compiled hook under both ``mjcb_control`` dispatchers of
+  :mod:`auv_mj.hooks`: the C one (``_hydro_c/dispatch.c``: a compiled hook is called
+  without entering Python; a Python hook through the ctypes trampoline) and the
+  ctypes one alone (every hook from Python, as without the compiled library); then
+  the per-step overhead of the compiled hook against issue #3's target (20 us).
 
 Every hooked or same-state run starts each repetition from one saved state, and the
-runs are interleaved, so machine noise hits them alike.
-Usage: ``python benchmarks/step_cost.py [--steps 2000] [--repeats 5]``.
+runs are interleaved (the dispatcher is switched between runs), so machine noise hits
+them alike. Each figure is the best of many short runs (``--repeats`` runs of
+``--steps`` steps each): on a shared, loaded machine a short run is more likely to go
+uninterrupted, and the minimum is then stable to about a microsecond.
+Usage: ``python benchmarks/step_cost.py [--steps 100] [--repeats 200]``.
 """
 
 from __future__ import annotations
@@ -32,8 +40,8 @@ from auv_mj.sim import Simulator
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=100, help="steps per timed run")
+    ap.add_argument("--repeats", type=int, default=200, help="timed runs of each case")
     args = ap.parse_args()
 
     bare = Simulator()
@@ -57,33 +65,41 @@ def main() -> None:
     noop_model = copy.copy(native.model)
     hooks.register(noop_model, lambda m, d: None)
 
-    runs = {  # name -> (model, data, saved start or None)
-        "bare": (bare.model, bare.data, None),
-        "same state": (free_model, copy.copy(start), start),
-        "noop": (noop_model, copy.copy(start), start),
-        "python": (python.model, python.data, start),
-        "native": (native.model, native.data, start),
+    c_dispatch = hooks._set_dispatcher("native") == "native"  # raises if unavailable
+    assert hooks._route(native.model) == "native" and hooks._route(noop_model) == "python"
+    runs = {  # name -> (model, data, saved start or None, dispatcher)
+        "bare": (bare.model, bare.data, None, "native"),
+        "same state": (free_model, copy.copy(start), start, "native"),
+        "noop": (noop_model, copy.copy(start), start, "native"),
+        "noop ctypes": (noop_model, copy.copy(start), start, "python"),
+        "python": (python.model, python.data, start, "native"),
+        "native": (native.model, native.data, start, "native"),
+        "native ctypes": (native.model, native.data, start, "python"),
     }
-    for _, d, _ in runs.values():
+    for _, d, _, _ in runs.values():
         hooks.track(d)
     t = {k: float("inf") for k in runs}
-    for _ in range(args.repeats):
-        for k, (m, d, s) in runs.items():
+    for rep in range(args.repeats):
+        for k, (m, d, s, dispatcher) in runs.items():
+            if k == "python" and rep % 4:
+                continue  # 10x slower and far from the noise floor: a quarter suffices
+            hooks._set_dispatcher(dispatcher)
             if s is not None:
                 mujoco.mj_copyData(d, m, s)
             t0 = time.perf_counter()
             mujoco.mj_step(m, d, nstep=args.steps)
             t[k] = min(t[k], (time.perf_counter() - t0) / args.steps)
             hooks.raise_pending()
+    hooks._set_dispatcher(None)
 
     per_call = {}
     for k, sim in (("python", python), ("native", native)):
         hook, m, d = sim.hydro, sim.model, sim.data
         mujoco.mj_copyData(d, m, start)
         mujoco.mj_forward(m, d)
-        n = args.steps if k == "native" else max(args.steps // 4, 1)
+        n = 200 if k == "native" else 20
         best = float("inf")
-        for _ in range(args.repeats):
+        for _ in range(max(args.repeats // 10, 5)):
             t0 = time.perf_counter()
             for _ in range(n):
                 hook(m, d)
@@ -98,18 +114,27 @@ def main() -> None:
     print(f"model: nv={m.nv}, {integrator}, dt={dt * 1e3:g} ms")
     print(f"bare mj_step:                       {tb * us:8.1f} us   (real-time factor {dt / tb:.1f})")
     print(f"same state, no hook:                {ts * us:8.1f} us")
-    print(f"same state, no-op hook:             {t['noop'] * us:8.1f} us   "
-          f"(dispatcher {(t['noop'] - ts) * us:+.1f} us per step)")
-    for k, label in (("python", "Python"), ("native", "native")):
+    print("dispatcher: C (_hydro_c/dispatch.c) unless marked [ctypes]")
+    for k, label in (("noop", "no-op hook:"), ("noop ctypes", "no-op hook [ctypes]:")):
+        print(f"same state, {label:24s}{t[k] * us:8.1f} us   "
+              f"(dispatcher {(t[k] - ts) * us:+.1f} us per step)")
+    for k, label in (("python", "Python hydro hook:"), ("native", "native hydro hook:"),
+                     ("native ctypes", "native [ctypes]:")):
         tk = t[k]
-        print(f"mj_step with the {label + ' hydro hook:':19s}{tk * us:8.1f} us   "
+        print(f"mj_step with the {label:19s}{tk * us:8.1f} us   "
               f"(ratio {tk / tb:.2f} to bare; hook {(tk - tb) * us:+.1f} us per step vs "
-              f"bare, {(tk - ts) * us:+.1f} us vs the same state; {per_call[k] * us:.1f} us "
-              f"per call; real-time factor {dt / tk:.1f})")
+              f"bare, {(tk - ts) * us:+.1f} us vs the same state; "
+              + (f"{per_call[k] * us:.1f} us per call from Python; " if k in per_call else "")
+              + f"real-time factor {dt / tk:.1f})")
     print(f"native vs Python: step {t['python'] / t['native']:.1f}x faster, "
           f"hook per call {per_call['python'] / per_call['native']:.0f}x faster")
+    over = (t["native"] - ts) * us
+    print(f"compiled hook, C dispatcher: {over:+.1f} us per step vs the same state "
+          f"(ctypes dispatcher {(t['native ctypes'] - ts) * us:+.1f} us), ratio "
+          f"{t['native'] / tb:.2f} to bare; issue #3 target <= 20 us per step: "
+          f"{'met' if over <= 20.0 else 'NOT met'}" + ("" if c_dispatch else " (no C dispatcher)"))
 
-    for _, d, _ in runs.values():
+    for _, d, _, _ in runs.values():
         hooks.untrack(d)
     hooks.unregister(noop_model)
     for sim in (bare, native, python):

@@ -99,9 +99,15 @@ def test_defaults_are_filled_in(params):
     assert sc.timestep_s == params.simulation.timestep
     assert sc.controller.rate_hz == 1.0 / sc.timestep_s
     assert sc.controller.gains == {k: g.default for k, g in WristDrive.GAINS.items()}
+    ctl = load_scenario(paths.scenarios_dir() / "smoke.toml").controller
+    assert (ctl.kind, ctl.spin_mode, ctl.trim, ctl.max_condition) == ("servo", "axis", False, 8.0)
+    assert set(ctl.servo) == set(WristDrive.SERVO) and set(ctl.trim_gains) == set(WristDrive.TRIM)
+    assert ctl.servo["amplifier_gain"] == params.servo.amplifier_gain  # the vehicle's K_a
+    assert ctl.servo["friction_compensation"] == 0.8 and ctl.servo["load_feedforward"] is False
     assert sc.initial.depth_m == params.simulation.home_depth
     assert sc.environment.switches == HydroSwitches()
-    assert sc.environment.current == Current()
+    # the bench runs in the paper's 1 m/s current (issue 4); the rest of it defaults
+    assert sc.environment.current == Current(velocity=(-1.0, 0.0, 0.0))
     assert sc.output.log_rate_hz == 50.0 and sc.output.rerun and sc.output.report
     assert set(resolved_dict(sc)) >= {"vehicle", "environment", "initial", "mission",
                                       "controller", "output", "expect"}
@@ -186,7 +192,8 @@ def test_the_schema_reference_names_every_switch_gain_and_metric():
 
     text = (paths.scenarios_dir() / "README.md").read_text()
     names = [f.name for f in dataclasses.fields(HydroSwitches)]
-    names += list(WristDrive.GAINS) + list(METRICS)
+    names += list(WristDrive.GAINS) + list(WristDrive.SERVO) + list(WristDrive.TRIM)
+    names += list(METRICS) + ["kind", "spin_mode", "max_condition", "trim"]
     names += [p.name for p in bundled_scenarios()]
     missing = [n for n in names if f"`{n}" not in text and f"{n} =" not in text]
     assert missing == []

@@ -34,6 +34,10 @@ COLUMNS = {
     "theta2_error_rad", "motor1_voltage_v", "cmd_screw_rpm", "screw_cmd_rad_s",
     "screw_speed_rad_s", "screw_motor_torque_nm", "closure_leg2_rad", "closure_wrist_rad",
     "closure_drive_rad", "current_y_m_s",
+    # issue 4: the propeller-axis error, the planner, the servo and the trim
+    "axis_error_deg", "axis_lag_deg", "desired_axis_error_deg", "condition_number",
+    "achieved_condition_number", "rate_limited", "motor1_current_a", "motor3_torque_nm",
+    "servo_saturated", "trim_spin_rpm", "trim_ff_rpm", "duct_rate_rpm",
 }
 
 

@@ -1,0 +1,258 @@
+"""Turn agent actions into actuator inputs: the two action modes of the tasks.
+
+Every action is normalised to [-1, 1] per element (values outside are clipped; a
+non-finite value raises ``ValueError``).
+
+``"high"`` (:class:`ThrustVectorDrive`)
+    ``[delta_r, delta_d, duct_spin_rate, screw_speed]``:
+
+    ========  ===================  ===========================================
+    element   physical quantity    scale (value at +1)
+    ========  ===================  ===========================================
+    0         thrust pan delta_r   :attr:`ActionScales.thrust_pan` (30 deg)
+    1         thrust tilt delta_d  :attr:`ActionScales.thrust_tilt` (30 deg)
+    2         duct spin rate       :attr:`ActionScales.spin_rate` (2 pi rad/s,
+                                   the paper's 60 rpm)
+    3         screw speed command  the screw motor's ``ctrlrange`` (1500 rpm)
+    ========  ===================  ===========================================
+
+    delta_r and delta_d are the thrust angles of the paper's eq. 3.5
+    (:func:`auv_mj.wrist.orientation`: delta_r pans the thrust about hull z, positive
+    delta_d points it towards hull +z). The duct spin angle integrates the spin rate.
+    Each control step the drive builds the platform orientation for the end of the
+    step, limits its tilt (``wrist.saturate``), solves the inverse kinematics on the
+    branch of the previous solution (``wrist.ik(R, prev=...)``) and ramps the three
+    actuator references linearly across the step (at most
+    :attr:`ActionScales.max_joint_rate`), with the ramp's slope as rate feed-forward,
+    into a :class:`auv_mj.servo.WristServo`. The servo runs before every
+    physics substep at its own rate (1 kHz by default) and writes the armature
+    voltages, as in a CLI run. This adapter is deliberately small: issue 4's planner
+    (:mod:`auv_mj.planner`, :mod:`auv_mj.trim`) may replace :meth:`ThrustVectorDrive.command`
+    with its reference generator; the servo and the physics stay as they are.
+
+``"low"`` (:class:`VoltageDrive`)
+    ``[V_1, V_2, V_3, screw_speed]``: the three wrist motor armature voltages, scaled
+    by the motors' ``ctrlrange`` (the 24 V supply), held for the control step; and the
+    screw speed command as above. The agent is the wrist servo.
+
+Tasks that set the screw speed themselves (``cancel_roll``) drop the last element.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from dm_env import specs
+
+from auv_mj import wrist as wk
+from auv_mj.servo import ServoGains, WristServo
+
+__all__ = ["ACTION_MODES", "ActionScales", "ThrustVectorDrive", "VoltageDrive", "make_drive"]
+
+ACTION_MODES = ("high", "low")
+
+_HIGH_NAMES = ("delta_r", "delta_d", "duct_spin_rate", "screw_speed")
+_LOW_NAMES = ("motor_1_voltage", "motor_2_voltage", "motor_3_voltage", "screw_speed")
+
+
+@dataclass(frozen=True, slots=True)
+class ActionScales:
+    """Physical value of a high-level action element at +1.
+
+    Attributes:
+        thrust_pan: delta_r at +1 (rad).
+        thrust_tilt: delta_d at +1 (rad). Pan and tilt together may exceed the wrist's
+            tilt limit; ``wrist.saturate`` then keeps their direction.
+        spin_rate: duct spin rate at +1 (rad/s).
+        max_joint_rate: rate limit of the actuator references (rad/s): a command that
+            would move an actuator faster is approached at this rate (all three
+            scaled alike). The motors' no-load speed is 12 rad/s at the joint; the
+            limit keeps the servo out of current-limited overshoot on big steps.
+    """
+
+    thrust_pan: float = math.radians(30.0)
+    thrust_tilt: float = math.radians(30.0)
+    spin_rate: float = 2.0 * math.pi
+    max_joint_rate: float = 8.0
+
+    def __post_init__(self) -> None:
+        for name in ("thrust_pan", "thrust_tilt", "spin_rate", "max_joint_rate"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"ActionScales.{name} = {value!r}: expected > 0")
+
+
+def _check_action(action, n: int) -> np.ndarray:
+    a = np.asarray(action, dtype=float)
+    if a.shape != (n,):
+        raise ValueError(f"expected an action of shape ({n},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action has non-finite elements: {a}")
+    return np.clip(a, -1.0, 1.0)
+
+
+class _Drive:
+    """Shared parts: the action spec and the screw channel."""
+
+    names: tuple[str, ...] = ()
+
+    def __init__(self, physics, *, screw_channel: bool = True):
+        self.screw_channel = screw_channel
+        m = physics.model.ptr
+        self.screw_max = float(m.actuator_ctrlrange[physics.screw_motor_id][1])
+        self.n = len(self.names) if screw_channel else len(self.names) - 1
+
+    def action_spec(self) -> specs.BoundedArray:
+        names = self.names if self.screw_channel else self.names[:-1]
+        return specs.BoundedArray(
+            shape=(self.n,), dtype=np.float64, minimum=-1.0, maximum=1.0,
+            name=",".join(names),
+        )
+
+    def reset(self, physics) -> None:
+        raise NotImplementedError
+
+    def command(self, physics, action, period: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def _screw(self, physics, a: np.ndarray) -> None:
+        if self.screw_channel:
+            physics.data.ptr.ctrl[physics._screw_ctrl] = a[-1] * self.screw_max
+
+
+class VoltageDrive(_Drive):
+    """``"low"`` actions: wrist armature voltages and the screw speed command."""
+
+    names = _LOW_NAMES
+
+    def __init__(self, physics, *, screw_channel: bool = True):
+        super().__init__(physics, screw_channel=screw_channel)
+        m = physics.model.ptr
+        self.volt_max = np.asarray(m.actuator_ctrlrange[physics.wrist_motor_ids][:, 1])
+
+    def reset(self, physics) -> None:
+        physics.set_substep_callback(None)
+        physics.data.ptr.ctrl[physics._wrist_ctrl] = 0.0
+
+    def command(self, physics, action, period: float) -> np.ndarray:
+        """Write the voltages (and screw command) for the coming control step."""
+        a = _check_action(action, self.n)
+        physics.data.ptr.ctrl[physics._wrist_ctrl] = a[:3] * self.volt_max
+        self._screw(physics, a)
+        return a
+
+
+class _ServoPlant:
+    """What :class:`WristServo` reads from its ``sim``, served by a :class:`Physics`."""
+
+    def __init__(self, physics):
+        self._physics = physics
+        self.params = physics.params
+        self.wrist_motor_ids = physics.wrist_motor_ids
+
+    @property
+    def model(self):
+        return self._physics.model.ptr
+
+    @property
+    def data(self):
+        return self._physics.data.ptr
+
+    @property
+    def wrist_angles(self) -> np.ndarray:
+        return self._physics.wrist_angles()
+
+    @property
+    def wrist_rates(self) -> np.ndarray:
+        return self._physics.wrist_rates()
+
+
+class ThrustVectorDrive(_Drive):
+    """``"high"`` actions: thrust angles, duct spin rate and screw speed.
+
+    Args:
+        physics: the :class:`~auv_mj.envs.physics.Physics`.
+        scales: physical value of each action element at +1.
+        gains: wrist servo gains (``ServoGains.from_params`` of the vehicle if None).
+        screw_channel: whether the action's last element commands the screw.
+
+    Attributes:
+        servo: the :class:`~auv_mj.servo.WristServo`.
+        saturated: whether the last command's tilt was limited by ``wrist.saturate``.
+        rate_limited: whether the last command was limited by ``max_joint_rate``.
+    """
+
+    names = _HIGH_NAMES
+
+    def __init__(self, physics, *, scales: ActionScales | None = None,
+                 gains: ServoGains | None = None, screw_channel: bool = True):
+        super().__init__(physics, screw_channel=screw_channel)
+        self.scales = scales or ActionScales()
+        self.wrist = physics.geometry.wrist
+        self.servo = WristServo(_ServoPlant(physics), gains)
+        self._h = float(physics.model.ptr.opt.timestep)
+        self.saturated = False
+        self.rate_limited = False
+        self.reset(physics)
+
+    def reset(self, physics) -> None:
+        """Hold the current wrist pose; zero the servo. Call after the state is set."""
+        self.servo = WristServo(_ServoPlant(physics), self.servo.gains)
+        theta = physics.wrist_angles()
+        self._theta0 = theta
+        self._theta1 = theta
+        self._rate = np.zeros(3)
+        self._t0 = float(physics.data.ptr.time)
+        self._period = math.inf
+        self.spin = float(physics.thrust_angles()[2])
+        self.saturated = False
+        physics.set_substep_callback(self._before_substep)
+
+    def command(self, physics, action, period: float) -> np.ndarray:
+        """Set the references for the control step [t, t + period] from ``action``."""
+        a = _check_action(action, self.n)
+        s = self.scales
+        self.spin += a[2] * s.spin_rate * period
+        R, self.saturated = self.wrist.saturate(
+            wk.orientation(a[0] * s.thrust_pan, a[1] * s.thrust_tilt, self.spin)
+        )
+        theta = self.wrist.ik(R, prev=self._theta1)
+        step = theta - self._theta1
+        largest = float(np.abs(step).max())
+        if largest > s.max_joint_rate * period:
+            theta = self._theta1 + step * (s.max_joint_rate * period / largest)
+            self.rate_limited = True
+        else:
+            self.rate_limited = False
+        self._theta0, self._theta1 = self._theta1, theta
+        self._rate = (theta - self._theta0) / period
+        self._t0 = float(physics.data.ptr.time)
+        self._period = period
+        self._screw(physics, a)
+        return a
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Actuator angle and rate references (rad, rad/s) for the substep starting at
+        time ``t`` (s): the ramp's value at the end of that substep."""
+        tau = t + self._h - self._t0
+        if tau >= self._period - 1e-12:
+            return self._theta1, (self._rate if tau <= self._period + 1e-12 else np.zeros(3))
+        return self._theta0 + self._rate * max(tau, 0.0), self._rate
+
+    def _before_substep(self, physics) -> None:
+        theta, rate = self.reference(float(physics.data.ptr.time))
+        self.servo.apply(theta, rate)
+
+
+def make_drive(mode: str, physics, *, scales: ActionScales | None = None,
+               gains: ServoGains | None = None, screw_channel: bool = True) -> _Drive:
+    """The drive of action mode ``mode`` (``"high"`` or ``"low"``)."""
+    if mode == "high":
+        return ThrustVectorDrive(physics, scales=scales, gains=gains, screw_channel=screw_channel)
+    if mode == "low":
+        if scales is not None or gains is not None:
+            raise ValueError("action_mode 'low' takes no action scales or servo gains")
+        return VoltageDrive(physics, screw_channel=screw_channel)
+    raise ValueError(f"action_mode = {mode!r}: expected one of {', '.join(ACTION_MODES)}")

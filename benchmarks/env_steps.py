@@ -1,0 +1,86 @@
+"""Environment steps per second of every auv_mj.envs task, high- and low-level actions.
+
+Each run builds the environment, resets it, and times ``--steps`` agent steps under
+seeded uniform random actions scaled by ``--action-scale`` (1 = the full [-1, 1]);
+an episode that ends (time limit, wrist fault) is reset, and the reset is not timed.
+One agent step is ``control_timestep / timestep`` physics steps (50 at the defaults:
+20 Hz agent, 1 kHz physics), each with the hydrodynamics hook and, for high-level
+actions, the wrist servo. Prints agent steps per second, physics steps per second,
+milliseconds per agent step, the real-time factor (simulated s per wall s) and which
+hydro hook implementation ran (``native``: the compiled one, ``python``: the
+reference).
+
+Usage: ``python benchmarks/env_steps.py [--steps 200] [--python-hook]
+[--control-timestep 0.05] [--action-scale 0.5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from auv_mj import envs
+
+
+def measure(task: str, mode: str, steps: int, *, native, control_timestep: float,
+            action_scale: float) -> dict:
+    env = envs.load(
+        task,
+        {"random": 0, "action_mode": mode, "time_limit": 1e9, "native": native},
+        {"control_timestep": control_timestep},
+    )
+    spec = env.action_spec()
+    rng = np.random.RandomState(0)
+    actions = action_scale * rng.uniform(-1.0, 1.0, (steps, *spec.shape))
+    ts = env.reset()
+    resets = 0
+    wall = 0.0
+    for a in actions:
+        if ts.last():
+            ts = env.reset()
+            resets += 1
+        start = time.perf_counter()
+        ts = env.step(a)
+        wall += time.perf_counter() - start
+    n_sub = round(env.control_timestep() / env.physics.timestep())
+    result = {
+        "steps_per_s": steps / wall,
+        "physics_steps_per_s": steps * n_sub / wall,
+        "ms_per_step": 1e3 * wall / steps,
+        "realtime": steps * env.control_timestep() / wall,
+        "hook": "native" if env.physics.hook.native else "python",
+        "resets": resets,
+    }
+    env.close()
+    return result
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--control-timestep", type=float, default=0.05)
+    ap.add_argument("--action-scale", type=float, default=0.5)
+    ap.add_argument("--python-hook", action="store_true",
+                    help="force the Python reference hydro hook (default: compiled if available)")
+    ap.add_argument("--tasks", nargs="*", default=list(envs.ALL_TASKS))
+    args = ap.parse_args()
+    native = False if args.python_hook else None
+
+    print(f"control timestep {args.control_timestep} s, {args.steps} agent steps per run, "
+          f"random actions x {args.action_scale}")
+    print(f"{'task':16s} {'mode':4s} {'steps/s':>8s} {'phys/s':>8s} {'ms/step':>8s} "
+          f"{'x real':>7s} {'hook':>6s} {'resets':>6s}")
+    for task in args.tasks:
+        for mode in envs.ACTION_MODES:
+            r = measure(task, mode, args.steps, native=native,
+                        control_timestep=args.control_timestep,
+                        action_scale=args.action_scale)
+            print(f"{task:16s} {mode:4s} {r['steps_per_s']:8.1f} {r['physics_steps_per_s']:8.0f} "
+                  f"{r['ms_per_step']:8.2f} {r['realtime']:7.2f} {r['hook']:>6s} "
+                  f"{r['resets']:6d}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

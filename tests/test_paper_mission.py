@@ -1,0 +1,96 @@
+"""The paper's test mission (issue 4 item 6), shortened, and the full report (slow).
+
+The default suite runs the bench mission for 2.5 s (one duct revolution after the
+1 s ramp and half a second of settling) in the cases of the paper's Figures 14-15.
+Dry friction shows in the actuator position errors (Figure 14): ideal joints <
+compensated < uncompensated. It barely shows in the propeller-axis error (Figure 15):
+the 60 rpm spin keeps the three actuators sliding the same way, so the friction is a
+near-constant, common-mode torque, and a common-mode actuator error only precesses
+the axis (by the error times the sine of the tilt); the report explains this beside
+its numbers. The stiff "ideal drive" is best on the axis error, and every case is
+within the paper's +/- 0.7 deg band.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from auv_mj.paper_mission import (
+    CASES,
+    PAPER_BAND_DEG,
+    build_scenario,
+    run_case,
+    write_report,
+)
+
+DURATION, SETTLE = 2.5, 1.5
+
+
+@pytest.fixture(scope="module")
+def short():
+    keys = ("a", "b", "c", "ideal_drive")
+    return {c.key: run_case(c, duration=DURATION, settle_s=SETTLE)
+            for c in CASES if c.key in keys}
+
+
+def test_short_mission_is_finite_and_within_the_limits(short):
+    for r in short.values():
+        assert all(math.isfinite(v) for v in r.stats.values()), r.case.key
+        assert r.stats["band_deg"] < PAPER_BAND_DEG
+        assert r.stats["saturation_fraction"] == 0.0
+        assert r.stats["current_max_a"] < 15.0 and r.stats["voltage_max_v"] < 24.0
+        assert r.stats["closure_wrist_max_rad"] < 5e-5
+
+
+def test_friction_orders_the_actuator_errors(short):
+    """Figure 14's measure: rms of theta_ref - theta over the three proximal links."""
+    a, b, c = (short[k].stats["joint_rms_deg"] for k in ("a", "b", "c"))
+    print(f"\nactuator error rms: ideal joints {a:.4f}, compensated {c:.4f},"
+          f" uncompensated {b:.4f} deg")
+    assert a < c < b
+    assert b - c > 3 * (c - a)  # the compensation removes most of the friction's share
+
+
+def test_ideal_drive_is_best_on_the_propeller_axis(short):
+    bands = {k: r.stats["band_deg"] for k, r in short.items()}
+    print("axis error band:", {k: round(v, 4) for k, v in bands.items()})
+    assert bands["ideal_drive"] < min(bands["a"], bands["b"], bands["c"])
+
+
+def test_effort_per_revolution_is_qd_over_3_plus_friction(short, params):
+    """eq. 5.2: the three actuators share the duct's water torque equally on average
+    over a revolution; each adds its own friction, i_r Q_c (sliding) + i_r^2 b |w|."""
+    s = params.servo
+    for key, dry in (("a", 0.0), ("c", s.gear_ratio * s.coulomb_friction)):
+        st = short[key].stats
+        w = 2 * math.pi  # joint rate of a 60 rpm spin at zero tilt (rad/s)
+        viscous = s.gear_ratio**2 * s.viscous_friction * w
+        expected = st["qd_over_3_nm"] - dry - viscous  # all in the spin's (negative) sense
+        assert st["effort_mean_nm"] == pytest.approx(expected, rel=0.05), key
+
+
+def test_cases_are_valid_scenarios():
+    for case in CASES:
+        for base in ("bench", "free"):
+            sc = build_scenario(case.on(base), duration=1.0)
+            assert sc.duration_s == 1.0 and sc.output.log_rate_hz == 200.0
+
+
+@pytest.mark.slow
+def test_full_report(tmp_path):
+    """The whole report (several minutes): every file, and the headline numbers."""
+    out = write_report(tmp_path, progress=None)
+    for name in ("report.md", "cases.csv", "effort.csv", "roll.csv",
+                 "fig15_axis_error.png", "effort_per_revolution.png",
+                 "band_variants.png", "roll_experiment.png"):
+        assert (tmp_path / name).is_file(), name
+    cases = out["cases"]
+    assert cases["c_bench"]["band_deg"] < PAPER_BAND_DEG
+    assert cases["ideal_drive_bench"]["band_deg"] < cases["c_bench"]["band_deg"]
+    assert out["variants"]["s4_bench"]["band_deg"] < cases["c_bench"]["band_deg"] / 2
+    roll = {(r["torque_model"], r["trim"], r["hull"]): r for r in out["roll"]}
+    assert abs(roll[("b-series", True, "free")]["roll_mean_deg"]) < 0.1
+    assert np.sign(roll[("b-series", False, "free")]["roll_mean_deg"]) == -1

@@ -1,0 +1,209 @@
+"""Path planning (issue 4 item 3): thrust direction and duct spin -> actuator set-points.
+
+The planner's fast kernels are checked against the wrist's reference implementation,
+its differenced feed-forward against the analytic Jacobian rate J^-1 omega, its limits
+(tilt, dexterity, branch) on commands beyond the reachable cone, and the two spin modes
+against their definitions. The sweep at the end runs the whole loop (planner, servo,
+MuJoCo) through and beyond the cone.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from auv_mj import wrist as wk
+from auv_mj.geometry import VehicleGeometry
+from auv_mj.planner import (
+    AxisPlaneError,
+    WristPlanner,
+    condition_number,
+    jacobian_fast,
+    orientation_fast,
+)
+from auv_mj.rotations import rot_y, rot_z
+from auv_mj.runner import compute_metrics, simulate
+from auv_mj.scenario import scenario_from_dict
+
+
+@pytest.fixture(scope="module")
+def wrist(params):
+    return VehicleGeometry.from_params(params).wrist
+
+
+def test_fast_kernels_match_the_wrist(wrist):
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        dr, dd, s = rng.uniform(-0.5, 0.5, 3)
+        R = orientation_fast(dr, dd, s)
+        assert np.abs(R - wk.orientation(dr, dd, s)).max() < 1e-14
+        theta = wrist.ik(R)
+        assert condition_number(wrist, theta, R) == pytest.approx(
+            wrist.condition_number(theta, R), rel=1e-10)
+        assert np.abs(jacobian_fast(wrist, theta, R) - wrist.jacobian(theta, R)).max() < 1e-13
+    # At home kappa = sqrt(2) tan(alpha1) (physics-references 2.4).
+    k0 = condition_number(wrist, wrist.home_theta(), np.eye(3))
+    assert k0 == pytest.approx(math.sqrt(2) * math.tan(wrist.alpha1), rel=1e-12)
+
+
+def _law(t):
+    """A smooth command: pan and tilt sinusoids, 1 rev/s spin (rad)."""
+    return (math.radians(15) * math.sin(2 * math.pi * 0.3 * t),
+            math.radians(25) * math.sin(2 * math.pi * 0.2 * t + 0.4),
+            2 * math.pi * t + 0.3 * math.sin(2 * math.pi * 0.5 * t))
+
+
+def _law_rates(t):
+    """d/dt of _law."""
+    return (math.radians(15) * 2 * math.pi * 0.3 * math.cos(2 * math.pi * 0.3 * t),
+            math.radians(25) * 2 * math.pi * 0.2 * math.cos(2 * math.pi * 0.2 * t + 0.4),
+            2 * math.pi + 0.3 * 2 * math.pi * 0.5 * math.cos(2 * math.pi * 0.5 * t))
+
+
+def _omega_axis(dr, dd, rates):
+    """Angular velocity (in W) of orientation(dr, dd, spin) = B^T Rz(dr) Ry(-dd) Rx(s) B."""
+    drd, ddd, sd = rates
+    z, y, x = np.eye(3)[2], np.eye(3)[1], np.eye(3)[0]
+    w_b = z * drd + rot_z(dr) @ y * (-ddd) + rot_z(dr) @ rot_y(-dd) @ x * sd
+    return wk.R_BODY_WRIST.T @ w_b
+
+
+def test_differenced_rates_match_the_analytic_jacobian_rate(wrist):
+    """theta' = J^-1 omega with omega from the command's analytic derivatives."""
+    p = WristPlanner(wrist, step=1e-3)
+    p.reset(wrist.ik(wrist.orientation(*_law(0.0))))
+    sps, rates = [], []
+    for k in range(0, 3000):
+        t = k * 1e-3
+        sp = p.plan(t, _law)
+        dr, dd, _ = _law(t)
+        w = _omega_axis(dr, dd, _law_rates(t))
+        rates.append(np.linalg.solve(wrist.jacobian(sp.theta, sp.R), w))
+        sps.append(sp)
+        assert not (sp.saturated or sp.rate_limited or sp.branch_reset)
+    rates = np.array(rates)
+    worst_rate = max(float(np.abs(sp.rate - r).max()) for sp, r in zip(sps, rates))
+    acc = (rates[2:] - rates[:-2]) / 2e-3  # central difference of the analytic rates
+    worst_acc = max(float(np.abs(sp.accel - a).max()) for sp, a in zip(sps[1:-1], acc))
+    assert worst_rate < 1e-4  # measured 3e-6 rad/s (rates up to 9 rad/s)
+    assert worst_acc < 5e-3  # rad/s^2 (accelerations up to 20 rad/s^2)
+
+
+def test_paper_spin_mode_adds_the_same_angle_and_precesses_the_tilted_axis(wrist):
+    axis = WristPlanner(wrist, spin_mode="axis")
+    paper = WristPlanner(wrist, spin_mode="paper")
+    spin = math.radians(50)
+    # At zero tilt the two modes coincide.
+    R0 = axis.desired(0.0, 0.0, spin)
+    assert np.allclose(R0, paper.desired(0.0, 0.0, spin), atol=1e-14)
+    # Tilted: paper mode = the same angle on every actuator; the axis precesses.
+    dr, dd = 0.0, math.radians(20)
+    base = wrist.ik(wk.orientation(dr, dd, 0.0))
+    theta_paper = wrist.ik(paper.desired(dr, dd, spin), prev=base)
+    assert np.allclose(theta_paper - base, spin, atol=1e-12)
+    n_axis = axis.desired(dr, dd, spin)[:, 2]
+    n_paper = paper.desired(dr, dd, spin)[:, 2]
+    assert np.allclose(n_axis, wk.orientation(dr, dd, 0.0)[:, 2], atol=1e-14)  # unmoved
+    moved = math.degrees(math.acos(float(n_axis @ n_paper)))
+    # a rotation by the spin about z_W of an axis 20 deg off it
+    assert moved == pytest.approx(math.degrees(2 * math.asin(math.sin(dd) * math.sin(spin / 2))),
+                                  rel=1e-9)
+    # The planner reports the intended thrust direction beside the precessing one.
+    sp = paper.plan(0.0, lambda t: (dr, dd, spin))
+    assert np.allclose(sp.R_desired, wk.orientation(dr, dd, spin), atol=1e-14)
+
+
+@pytest.mark.parametrize("tilt_deg", [44.5, 50.0, 70.0, 89.0, 120.0])
+def test_commands_beyond_the_cone_are_limited_never_singular(wrist, tilt_deg):
+    p = WristPlanner(wrist)
+    for b in np.linspace(0.0, 2 * math.pi, 13):
+        R = wk.from_tilt_torsion(0.7, math.radians(tilt_deg), b)
+        R_lim, theta, tilt_lim, dex_lim, kappa, reset = p.limit(R, wrist.home_theta())
+        assert tilt_lim and math.isfinite(kappa) and kappa <= p.max_condition
+        assert wk.tilt(R_lim) <= wrist.max_tilt + 1e-12
+        assert np.all(np.isfinite(theta))
+        # the working mode, whichever root was nearest the start (a jump from home)
+        _, bdiag = wrist._A_b(theta, R_lim)
+        assert all(bi * -wrist.mode > 0 for bi in bdiag)
+        assert np.abs(wrist.fk(theta, guess=R_lim) - R_lim).max() < 1e-9
+
+
+def test_dexterity_guard_bisects_the_tilt_down_to_the_bound(wrist):
+    p = WristPlanner(wrist, max_condition=2.3)
+    R = wk.from_tilt_torsion(0.2, math.radians(40.0), 1.0)  # below the soft tilt zone
+    assert condition_number(wrist, wrist.ik(R), R) > 2.5  # 2.62
+    R_lim, theta, tilt_lim, dex_lim, kappa, _ = p.limit(R, wrist.home_theta())
+    assert dex_lim and not tilt_lim
+    assert kappa == pytest.approx(2.3, rel=1e-6)
+    a, psi, b = wk.tilt_torsion(R_lim)
+    assert (a, b) == pytest.approx((0.2, 1.0), abs=1e-12)  # same azimuth and spin
+    assert psi < math.radians(40.0)
+    with pytest.raises(ValueError, match="more than the condition number at home"):
+        WristPlanner(wrist, max_condition=1.2)
+
+
+def test_branch_rule_unwraps_and_a_command_step_is_clipped(wrist):
+    p = WristPlanner(wrist, step=1e-3, max_rate=10.0, max_accel=50.0)  # clip 2x
+    # Three whole turns of spin about the untilted axis: every actuator +6 pi.
+    theta0 = p.theta.copy()
+    for k in range(1, 3001):
+        sp = p.plan(k * 1e-3, lambda t: (0.0, 0.0, 2 * math.pi * t))
+    assert np.allclose(sp.theta - theta0, 6 * math.pi, atol=1e-9)
+    # A step in the command feeds forward no impulse beyond the clips.
+    sp = p.plan(3.001, lambda t: (0.0, math.radians(30) if t > 3.001 - 1e-9 else 0.0, 0.0))
+    assert sp.rate_limited and np.abs(sp.rate).max() <= 20.0
+
+
+def test_axis_plane_error_of_a_planar_swing():
+    e = AxisPlaneError()
+    n_ref = np.array([math.sin(0.2), 0.0, math.cos(0.2)])  # swinging in the x-z plane
+    rate = np.array([math.cos(0.2), 0.0, -math.sin(0.2)])
+    off = np.array([math.sin(0.2) * math.cos(0.01), math.sin(0.01), math.cos(0.2) * math.cos(0.01)])
+    perp, along = e(n_ref, rate, off / np.linalg.norm(off))
+    assert abs(perp) == pytest.approx(math.degrees(0.01), rel=1e-3)
+    assert abs(along) < 1e-3
+    # The sign is kept through a reversal (the rate flips) and while at rest.
+    perp2, _ = e(n_ref, -rate, off / np.linalg.norm(off))
+    perp3, _ = e(n_ref, 0 * rate, off / np.linalg.norm(off))
+    assert perp2 == pytest.approx(perp) and perp3 == pytest.approx(perp)
+    lag = np.array([math.sin(0.21), 0.0, math.cos(0.21)])
+    assert e(n_ref, rate, lag)[1] == pytest.approx(math.degrees(0.01), rel=1e-6)
+
+
+def _sweep(tmp_path, amplitude_deg, cone_hz, spin_rpm, duration):
+    data = {
+        "schema_version": 1, "name": "sweep", "description": "tilt sweep",
+        "duration_s": duration, "clamped": True,
+        "mission": {"command": [
+            {"t": 0.0, "screw_rpm": 600.0, "duct_spin_rpm": spin_rpm,
+             "delta_r_deg": {"amplitude": 0.0, "frequency_hz": cone_hz}},
+            {"t": 0.01, "ramp_s": 3.0,
+             "delta_r_deg": {"amplitude": amplitude_deg, "frequency_hz": cone_hz},
+             "delta_d_deg": {"amplitude": amplitude_deg, "frequency_hz": cone_hz,
+                             "phase_deg": 90.0}},
+        ]},
+        "output": {"log_rate_hz": 100.0, "rerun": False, "report": False},
+    }
+    sc = scenario_from_dict(data, tmp_path / "sweep.toml")
+    s = simulate(sc).series()
+    return sc, s, compute_metrics(s)
+
+
+def test_sweep_through_and_beyond_the_reachable_cone(tmp_path):
+    """The issue's sweep: the commanded tilt grows from 0 to 70 deg (beyond the 45 deg
+    IK cone) in 3 s and stays there while its azimuth turns (0.1 Hz) and the duct spins
+    (5 rpm), through the planner, the servo and MuJoCo (bench, water on, screw at
+    600 rpm). No NaN (the runner raises on a non-finite state), no singular pose,
+    commanded or reached, and the loops stay closed."""
+    sc, s, m = _sweep(tmp_path, 70.0, 0.1, 5.0, 6.0)
+    assert all(np.all(np.isfinite(v)) for k, v in s.items() if not k.startswith("force_"))
+    assert m["saturation_fraction"] > 0.3  # it did run along the boundary
+    assert m["max_condition_number"] <= sc.controller.max_condition  # commanded
+    assert m["max_achieved_condition_number"] < 8.0  # reached (measured 5.5)
+    assert m["rate_limited_fraction"] == 0.0 and m["servo_saturation_fraction"] == 0.0
+    tilt = np.degrees(np.arccos(np.clip(s["thrust_axis_x"], -1.0, 1.0)))
+    assert tilt.max() < 45.0  # the limit is 44 deg
+    assert m["max_closure_wrist_rad"] < 1e-4
+    assert m["max_closure_drive_rad"] < 1e-4
