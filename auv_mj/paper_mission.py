@@ -340,6 +340,7 @@ _STAT_COLUMNS = (
     ("band_deg", "band +/- (deg)", "{:.3f}"),
     ("rms_deg", "rms (deg)", "{:.3f}"),
     ("lag_max_deg", "max lag (deg)", "{:.3f}"),
+    ("desired_max_deg", "max error vs the intended direction (deg)", "{:.3f}"),
     ("joint_max_deg", "max actuator error (deg)", "{:.3f}"),
     ("current_max_a", "peak current (A)", "{:.1f}"),
     ("voltage_max_v", "peak voltage (V)", "{:.1f}"),
@@ -382,7 +383,8 @@ def _figures(out: Path, main: dict[str, CaseResult], variants: list[CaseResult],
                     label=f"actuator {i}")
         ax.set_xlabel("t (s)")
         ax.set_ylabel("theta_ref - theta (deg)")
-        ax.set_title(f"Actuator position errors (paper Fig. 14): {r.case.label}, bench")
+        ax.set_title(f"Actuator position errors (paper Fig. 14), bench:\n{r.case.label}",
+                     fontsize=9)
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
@@ -413,22 +415,36 @@ def _figures(out: Path, main: dict[str, CaseResult], variants: list[CaseResult],
     plt.close(fig)
     files.append("fig15_axis_error.png")
     # Effort per revolution against Q_d / 3.
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    per = [("c_bench", main.get("c_bench"))]
+    per += [(v.case.key, v) for v in variants if v.case.key == "no_weight_bench"]
+    for (key, r), marker in zip(per, ("o", "s"), strict=False):
+        if r is None:
+            continue
+        rows = effort_per_revolution(r.series, settle_s)
+        t = [q["t0_s"] + 0.5 for q in rows]
+        for i in (1, 2, 3):
+            axes[0].plot(t, [q[f"tau{i}_nm"] for q in rows], marker, ms=3,
+                         color=f"C{i - 1}", alpha=1.0 if marker == "s" else 0.4,
+                         label=f"{key}, actuator {i}")
+        axes[0].plot(t, [-q["duct_torque_nm"] / 3.0 for q in rows], "k-", lw=0.8)
+    axes[0].set_title("each actuator: the tilted duct's side force (and the weight, which"
+                      " the S_m feed-forward carries) makes the shares unequal", fontsize=8)
     for key, marker in (("a_bench", "o"), ("c_bench", "s"), ("c_paper_kq_bench", "^")):
         if key not in main:
             continue
         rows = effort_per_revolution(main[key].series, settle_s)
-        t = [r["t0_s"] + 0.5 for r in rows]
-        for i in (1, 2, 3):
-            ax.plot(t, [r[f"tau{i}_nm"] for r in rows], marker, ms=3,
-                    label=f"{key} actuator {i}" if i == 1 else None)
-        ax.plot(t, [-r["duct_torque_nm"] / 3.0 for r in rows], "k-", lw=0.8)
-    ax.set_xlabel("revolution centre (s)")
-    ax.set_ylabel("mean joint torque (N m)")
-    ax.set_title("Actuator effort per duct revolution; lines: -Q_d / 3 (paper eq. 5.2)",
-                 fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+        t = [q["t0_s"] + 0.5 for q in rows]
+        axes[1].plot(t, [q["effort_mean_nm"] for q in rows], marker, ms=4,
+                     label=f"{key}: mean of the three")
+        axes[1].plot(t, [-q["duct_torque_nm"] / 3.0 for q in rows], "k-", lw=0.8)
+    axes[1].set_title("mean of the three; lines: -Q_d / 3 (eq. 5.2: B-series -0.52,"
+                      " paper K_Q -0.34); the gap: i_r Q_c + i_r^2 b |w| each", fontsize=8)
+    for ax in axes:
+        ax.set_xlabel("revolution centre (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    axes[0].set_ylabel("mean joint torque over one duct revolution (N m)")
     fig.tight_layout()
     fig.savefig(out / "effort_per_revolution.png", dpi=120)
     plt.close(fig)

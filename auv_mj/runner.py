@@ -158,10 +158,13 @@ class WristDrive:
     servo of paper Table I closed on the motor-shaft angle (S2) with the feed-forwards
     and the dry-friction compensation of :class:`auv_mj.servo.ServoGains`, run at the
     control rate with the voltage held in between. Its options are
-    ``[controller.servo]`` (:attr:`SERVO`); ``load_feedforward`` adds the paper's S_m
-    compensation of the disturbance torques: the wrist's static loads at the measured
-    state (weights, the duct's hydrodynamic force and torque; ``_Loop._load_torque``)
-    carried to the joints by -J^T.
+    ``[controller.servo]`` (:attr:`SERVO`); ``load_feedforward`` (on by default) adds
+    the paper's S_m compensation of the disturbance torques (Fig. 10): the wrist's
+    static loads at the measured state (weights, the duct's hydrodynamic force and
+    torque; ``_Loop._load_torque``) carried to the joints by -J^T. Without it the S2
+    loop's 100 N m/rad joint stiffness lets the duct sag about 0.7 deg under its weight
+    and the tilted duct's side force (1.4 deg of propeller-axis error in the paper's
+    mission on the bench, 3.4 deg free).
 
     ``kind = "ideal"``: the stand-in, the stiff joint PD with rate feed-forward of
     :class:`auv_mj.bench.JointPD` (natural frequency ``wrist_bandwidth_hz``, critical
@@ -206,7 +209,7 @@ class WristDrive:
             "inductance_feedforward", "fraction of L di/dt of the feed-forward current",
             "-", 0.0, 2.0),
         "load_feedforward": OptionSpec(
-            False, "bool", "feed forward the wrist's static loads (weight of the links,"
+            True, "bool", "feed forward the wrist's static loads (weight of the links,"
             " platform, duct and screw; the duct's side force, drag and water torque)"
             " carried to the joints by -J^T: the paper's S_m compensation of Q_c"),
         "friction_compensation": _num(
@@ -758,6 +761,11 @@ class _Sampler:
             flags = (math.nan, math.nan, 0.0, 0.0, 0.0)
         err = _angle_deg(n_ref, n)
         perp, along = self.plane_error(n_ref, rate, n)
+        if sp is not None:  # the set-points at this instant, continued as the axis is
+            dt = t - sp.t
+            theta_ref = sp.theta + sp.rate * dt + 0.5 * sp.accel * dt * dt
+        else:
+            theta_ref = loop.theta_ref
         axis = sim.thrust_axis_world()
         w_rel = d.cvel[self.platform][:3] - R @ w_body  # platform relative to the hull
         duct_rate = float(w_rel @ axis) / _RPM
@@ -777,8 +785,8 @@ class _Sampler:
             perp, along, _angle_deg(n_des, n),
             *axis.tolist(),
             *flags,
-            *theta.tolist(), *loop.theta_ref.tolist(), *rates.tolist(),
-            *(loop.theta_ref - theta).tolist(),
+            *theta.tolist(), *theta_ref.tolist(), *rates.tolist(),
+            *(theta_ref - theta).tolist(),
             *loop.drive.signals().values(),
             *((trim.spin_rate / _RPM, trim.feedforward / _RPM, trim.feedback / _RPM)
               if trim is not None else (0.0, 0.0, 0.0)),
@@ -986,7 +994,7 @@ class _Loop:
         self.R_ref = sp.R
         self.ref_angles = wk.thrust_angles(sp.R)
         self.saturated = sp.saturated
-        self.drive.update(sp, self._load_torque(sp, n_rev, u))
+        self.drive.update(sp, load_torque=self._load_torque(sp, n_rev, u))
         sim.data.ctrl[sim.screw_motor_id] = self.cmd["screw_rpm"] * _RPM
         self.ticks += 1
         self.saturated_ticks += sp.saturated

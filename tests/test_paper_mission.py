@@ -39,7 +39,9 @@ def short():
 def test_short_mission_is_finite_and_within_the_limits(short):
     for r in short.values():
         assert all(math.isfinite(v) for v in r.stats.values()), r.case.key
-        assert r.stats["band_deg"] < PAPER_BAND_DEG
+        # the paper's band; measured 0.03 to 0.12 deg (1.4 deg without the S_m
+        # load feed-forward the mission scenario turns on)
+        assert r.stats["band_deg"] < 0.25 < PAPER_BAND_DEG
         assert r.stats["saturation_fraction"] == 0.0
         assert r.stats["current_max_a"] < 15.0 and r.stats["voltage_max_v"] < 24.0
         assert r.stats["closure_wrist_max_rad"] < 5e-5

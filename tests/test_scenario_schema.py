@@ -103,7 +103,7 @@ def test_defaults_are_filled_in(params):
     assert (ctl.kind, ctl.spin_mode, ctl.trim, ctl.max_condition) == ("servo", "axis", False, 8.0)
     assert set(ctl.servo) == set(WristDrive.SERVO) and set(ctl.trim_gains) == set(WristDrive.TRIM)
     assert ctl.servo["amplifier_gain"] == params.servo.amplifier_gain  # the vehicle's K_a
-    assert ctl.servo["friction_compensation"] == 0.8 and ctl.servo["load_feedforward"] is False
+    assert ctl.servo["friction_compensation"] == 0.8 and ctl.servo["load_feedforward"] is True
     assert sc.initial.depth_m == params.simulation.home_depth
     assert sc.environment.switches == HydroSwitches()
     # the bench runs in the paper's 1 m/s current (issue 4); the rest of it defaults
