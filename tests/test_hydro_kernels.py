@@ -12,6 +12,7 @@ import pathlib
 
 import numpy as np
 import pytest
+from printed import assert_printed
 
 from auv_mj import hydro
 from auv_mj.hydro import (
@@ -33,13 +34,6 @@ from auv_mj.hydro import (
 from auv_mj.rotations import rot_y
 
 RNG = np.random.default_rng(20240611)
-
-
-def assert_printed(value: float, printed: str) -> None:
-    """Assert value rounds to the printed decimal string (half a unit in the last place)."""
-    decimals = len(printed.split(".")[1]) if "." in printed else 0
-    tol = 0.5 * 10.0 ** (-decimals) * (1.0 + 1e-9)
-    assert abs(value - float(printed)) <= tol, f"{value!r} does not round to {printed}"
 
 
 def spheroid_mass(a: float, b: float, rho: float) -> float:

@@ -14,6 +14,7 @@ import pathlib
 
 import numpy as np
 import pytest
+from printed import assert_printed
 
 from auv_mj import propeller
 from auv_mj.propeller import (
@@ -28,13 +29,6 @@ from auv_mj.propeller import (
 RHO = 1025.0
 N_PAPER = 1000.0 / 60.0  # 1000 rpm in rev/s
 D_PAPER = 0.2
-
-
-def assert_printed(value: float, printed: str) -> None:
-    """Assert value rounds to the printed decimal string (half a unit in the last place)."""
-    decimals = len(printed.split(".")[1]) if "." in printed else 0
-    tol = 0.5 * 10.0 ** (-decimals) * (1.0 + 1e-9)
-    assert abs(value - float(printed)) <= tol, f"{value!r} does not round to {printed}"
 
 
 def make_screw(**kw) -> BSeriesScrew:
