@@ -72,6 +72,7 @@ from auv_mj.planner import (
     jacobian_fast,
 )
 from auv_mj.rotations import rot_x, rot_y, rot_z
+from auv_mj import guidance as gd
 from auv_mj.scenario import CHANNELS, Command, Scenario, Sine, dumps_toml, resolved_dict
 from auv_mj.servo import ServoGains, StribeckFriction, WristServo
 from auv_mj.sim import Simulator
@@ -85,6 +86,10 @@ __all__ = [
     "MissionExecutor",
     "Metric",
     "METRICS",
+    "GUIDANCE_METRICS",
+    "GUIDANCE_COLUMNS",
+    "build_guidance",
+    "guidance_metrics",
     "RunError",
     "RunFolderError",
     "RunResult",
@@ -531,6 +536,88 @@ METRICS: dict[str, Metric] = {
 """Metric name -> definition; the names ``[[expect]]`` accepts."""
 
 
+GUIDANCE_METRICS: dict[str, str] = {
+    "cross_track_rms_m": "rms distance from the path, every guidance period with a path"
+                         " (m; station keeping: the distance from the point)",
+    "cross_track_max_m": "largest of that distance (m)",
+    "line_cross_track_rms_m": "rms cross-track error on the survey lines only, turns left"
+                              " out (m)",
+    "line_cross_track_max_m": "largest cross-track error on the survey lines (m)",
+    "depth_error_rms_m": "rms of depth - desired depth (m)",
+    "depth_error_max_m": "largest |depth - desired depth| (m)",
+    "heading_error_rms_deg": "rms of heading - desired heading, wrapped (deg)",
+    "heading_error_max_deg": "largest |heading - desired heading| (deg)",
+    "roll_rms_deg": "rms roll over the guidance periods (deg)",
+    "speed_error_rms_m_s": "rms of surge through the water - desired speed (m/s)",
+    "time_to_complete_s": "first time the mission is complete (s; none if never)",
+    "saturated_pct": "% of guidance periods whose thrust command was cone- or rate-limited",
+    "cone_limited_pct": "% of guidance periods limited to the wrist's cone",
+    "rate_limited_pct": "% of guidance periods whose thrust angles were rate limited",
+    "max_tilt_deg": "largest commanded thrust tilt (deg)",
+    "screw_energy_j": "energy drawn by the screw motor, motor torque x shaft speed (J)",
+    "servo_energy_j": "energy drawn by the three wrist motors, sum of voltage x current (J)",
+}
+"""Guided missions' metric name -> description (``summary.json``'s ``guidance_metrics``,
+from :meth:`auv_mj.guidance.MissionLog.summary` and the logged motor powers); names
+``[[expect]]`` accepts with a ``[mission] type``."""
+
+GUIDANCE_COLUMNS = (
+    "heading_d_deg", "depth_d_m", "speed_d_m_s", "pitch_d_deg", "cross_track_m",
+    "segment", "survey", "guid_saturated", "guid_cone_limited", "guid_rate_limited",
+    "guid_speed_limited", "mission_done",
+)
+"""The time-series columns of a guided run (group ``guidance``): the guidance's last
+set-points and flags (cross_track_m is NaN without a path, segment -1)."""
+
+
+def build_guidance(sim: Simulator, scenario: Scenario) -> gd.GuidedChannels:
+    """The scenario's guided mission as command channels (:class:`GuidedChannels`)."""
+    g = scenario.guided
+    if g is None:
+        raise ValueError("build_guidance: the scenario has no [mission] type")
+    o, ini = g.options, scenario.initial
+    rad = math.radians
+    if g.type == "waypoints":
+        start = gd.Waypoint(ini.x_m, ini.y_m, ini.depth_m, o["speed_m_s"], False)
+        pts = [start] + [gd.Waypoint(x, y, z, o["speed_m_s"]) for x, y, z in g.waypoints]
+        mission = gd.WaypointMission(pts, gd.LOSParams(default_speed=o["speed_m_s"]))
+    elif g.type == "lawnmower":
+        pts = gd.lawnmower(tuple(o["origin_m"]), o["width_m"], o["length_m"], o["spacing_m"],
+                           o["depth_m"], rad(o["heading_deg"]), speed=o["speed_m_s"],
+                           turn_radius=o["turn_radius_m"])
+        mission = gd.WaypointMission(pts, gd.LOSParams(default_speed=o["speed_m_s"]))
+    elif g.type == "depth_steps":
+        mission = gd.depth_steps(o["depths_m"], o["period_s"], heading=rad(o["heading_deg"]),
+                                 speed=o["speed_m_s"])
+    elif g.type == "heading_steps":
+        mission = gd.heading_steps([rad(h) for h in o["headings_deg"]], o["period_s"],
+                                   depth=o["depth_m"], speed=o["speed_m_s"])
+    else:  # station_keeping
+        mission = gd.StationKeeping(o["x_m"], o["y_m"], o["depth_m"])
+    guidance = gd.Guidance(mission, gd.ThrustAllocator.for_wrist(sim.wrist),
+                           gd.AutopilotGains(), gd.SpeedTable.from_params(sim.params))
+    return gd.GuidedChannels(guidance, 1.0 / scenario.guidance.rate_hz)
+
+
+def guidance_metrics(log: gd.MissionLog, series: dict[str, np.ndarray],
+                     after_s: float = 0.0) -> dict[str, float]:
+    """Every :data:`GUIDANCE_METRICS` entry over the samples with ``t >= after_s``."""
+    out = dict.fromkeys(GUIDANCE_METRICS, math.nan)
+    with np.errstate(all="ignore"):
+        out.update({k: v for k, v in log.summary(after_s).items() if k in out})
+        k = series["t_s"] >= after_s - 1e-12
+        t = series["t_s"][k]
+        if "screw_motor_torque_nm" in series and "screw_speed_rad_s" in series:
+            out["screw_energy_j"] = gd.energy(
+                t, (series["screw_motor_torque_nm"] * series["screw_speed_rad_s"])[k])
+        if all(f"motor{i}_voltage_v" in series and f"motor{i}_current_a" in series
+               for i in (1, 2, 3)):
+            out["servo_energy_j"] = sum(
+                gd.energy(t, (series[f"motor{i}_voltage_v"]
+                              * series[f"motor{i}_current_a"])[k]) for i in (1, 2, 3))
+    return out
+
+
 def compute_metrics(series: dict[str, np.ndarray], after_s: float = 0.0) -> dict[str, float]:
     """Every metric over the samples with ``t >= after_s`` (NaN when there are none)."""
     mask = series["t_s"] >= after_s - 1e-12
@@ -630,6 +717,8 @@ class Simulation:
     hydro_hooks: int
     control_ticks: int
     saturated_ticks: int
+    mission_log: gd.MissionLog | None = None  # guided runs: one row per guidance period
+    stopped_at_s: float | None = None  # the run ended with the mission (stop_when_done)
 
     def series(self) -> dict[str, np.ndarray]:
         """Column name -> 1-D array."""
@@ -723,6 +812,9 @@ class _Sampler:
             + [(c, "current") for c in ("current_x_m_s", "current_y_m_s", "current_z_m_s")]
             + [(c, "forces") for c, _, _ in self.force_cols]
         )
+        self.guided = scenario.guided is not None
+        if self.guided:  # after the force terms: cross_track_m may be NaN
+            self.columns += [(c, "guidance") for c in GUIDANCE_COLUMNS]
 
     def current(self, t: float, depth: float) -> tuple[float, float, float]:
         env = self.env
@@ -803,7 +895,20 @@ class _Sampler:
             for _, key, i in self.force_cols:
                 value = terms.get(key)
                 row.append(float(np.ravel(value)[i]) if value is not None else math.nan)
+        if self.guided:
+            row.extend(self.guidance_row(loop))
         return row
+
+    @staticmethod
+    def guidance_row(loop: "_Loop") -> list[float]:
+        cmd = loop.mission.last
+        if cmd is None:
+            return [math.nan] * len(GUIDANCE_COLUMNS)
+        r = cmd.reference
+        return [math.degrees(r.heading), r.depth, r.speed, math.degrees(cmd.pitch_d),
+                r.cross_track, float(r.segment), float(r.survey), float(cmd.saturated),
+                float(cmd.cone_limited), float(cmd.rate_limited), float(cmd.speed_limited),
+                float(r.done)]
 
 
 class _Loop:
@@ -813,7 +918,14 @@ class _Loop:
         ctl = scenario.controller
         self.sim = sim
         self.period = scenario.control_every * scenario.timestep_s
-        self.mission = MissionExecutor(scenario.mission)
+        self.guided: gd.GuidedChannels | None = None
+        self.mission_log: gd.MissionLog | None = None
+        if scenario.guided is not None:
+            self.guided = build_guidance(sim, scenario)
+            self.mission_log = gd.MissionLog()
+            self.mission = self.guided
+        else:
+            self.mission = MissionExecutor(scenario.mission)
         self.drive = WristDrive(sim, kind=ctl.kind, gains=ctl.gains, servo=ctl.servo,
                                 period=self.period)
         s = sim.params.servo
@@ -879,6 +991,13 @@ class _Loop:
         self.R_ref = R0
         self.ref_angles = wk.thrust_angles(R0)
         self.trim_out = None
+        self.probe = gd.SimProbe(sim) if self.guided is not None else None
+
+    @property
+    def done(self) -> bool:
+        """A guided mission is complete (False for timed missions)."""
+        g = self.guided
+        return g is not None and g.last is not None and bool(g.last.reference.done)
 
     # -- the command ----------------------------------------------------------------
     def _angles(self, t: float, spin: float) -> tuple[float, float, float]:
@@ -977,6 +1096,9 @@ class _Loop:
         sim = self.sim
         t = float(sim.data.time)
         ms = self.mission
+        if self.guided is not None and self.guided.due(t):
+            m = self.probe.measure()
+            self.mission_log.record(m, self.guided.update(m))
         self.cmd = {c: ms.value(c, t) for c in CHANNELS}
         # Spin angle at t: the mission's integral and the trim's (its rate was held
         # over the last period).
@@ -1048,7 +1170,10 @@ def simulate(
         rows: list[list[float]] = []
         report_every = max(1, n_steps // 200)
         unstable = [sim.data.warning[w] for w in _UNSTABLE]
-        n_base = len(names) - len(sampler.force_cols)
+        n_base = len(names) - len(sampler.force_cols) - (
+            len(GUIDANCE_COLUMNS) if sampler.guided else 0)
+        stop = scenario.guided is not None and scenario.guidance.stop_when_done
+        stopped_at = None
         warnings = []
         n_hooks = len(hooks.registered(sim.model))
         if (not scenario.clamped and scenario.environment.hydrodynamics and n_hooks == 0):
@@ -1069,6 +1194,10 @@ def simulate(
         for k in range(n_steps):
             if k % k_ctrl == 0:
                 loop.control()
+                if stop and loop.done:
+                    stopped_at = float(sim.data.time)
+                    sample()  # the final state
+                    break
             if k % k_log == 0:
                 sample()
             sim.step()
@@ -1079,7 +1208,7 @@ def simulate(
                 )
             if progress is not None and k % report_every == 0:
                 progress((k + 1) / n_steps, sim.time)
-        if n_steps % k_log == 0:
+        if stopped_at is None and n_steps % k_log == 0:
             sample()  # the final state, at t = duration
         loop_wall = time.perf_counter() - start
         if progress is not None:
@@ -1093,6 +1222,8 @@ def simulate(
             hydro_hooks=n_hooks,
             control_ticks=loop.ticks,
             saturated_ticks=loop.saturated_ticks,
+            mission_log=loop.mission_log,
+            stopped_at_s=stopped_at,
         )
     finally:
         if simulator is None:
@@ -1235,10 +1366,20 @@ def run_scenario(
             write_report(tmp / "report.png", series,
                          title=f"{scenario.name}: {scenario.description}")
         metrics = compute_metrics(series)
+        guided = {}
+        if result.mission_log is not None:
+            guided = guidance_metrics(result.mission_log, series)
+
+        def guided_window(after_s: float) -> dict[str, float]:
+            return guidance_metrics(result.mission_log, series, after_s) if after_s else guided
+
         expectations = []
         for e in scenario.expect:
-            window = compute_metrics(series, e.after_s) if e.after_s else metrics
-            value = window[e.metric]
+            if e.metric in GUIDANCE_METRICS:
+                value = guided_window(e.after_s)[e.metric]
+            else:
+                window = compute_metrics(series, e.after_s) if e.after_s else metrics
+                value = window[e.metric]
             ok = math.isfinite(value) and (e.min is None or value >= e.min) and (
                 e.max is None or value <= e.max
             )
@@ -1258,6 +1399,10 @@ def run_scenario(
             "passed": passed,
             "expectations": expectations,
             "metrics": {k: _finite_or_none(v) for k, v in metrics.items()},
+            **({"guidance_metrics": {k: _finite_or_none(v) for k, v in guided.items()},
+                "mission_type": scenario.guided.type,
+                "stopped_at_s": result.stopped_at_s}
+               if result.mission_log is not None else {}),
             "seed": scenario.seed,
             "duration_s": scenario.duration_s,
             "timestep_s": scenario.timestep_s,

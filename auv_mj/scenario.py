@@ -49,6 +49,9 @@ __all__ = [
     "ControllerSpec",
     "OutputSpec",
     "Expectation",
+    "MISSION_TYPES",
+    "GuidedMission",
+    "GuidanceSpec",
     "Scenario",
     "load_scenario",
     "resolve_scenario_path",
@@ -213,6 +216,41 @@ class OutputSpec:
     report: bool = True  # write report.png
 
 
+MISSION_TYPES = ("waypoints", "lawnmower", "depth_steps", "heading_steps", "station_keeping")
+"""The ``[mission] type`` values: guided missions flown by :mod:`auv_mj.guidance`."""
+
+
+@dataclass(frozen=True)
+class GuidedMission:
+    """A ``[mission]`` table with a ``type``: a mission flown by the guidance.
+
+    Attributes:
+        type: one of :data:`MISSION_TYPES`.
+        options: the type's keys with every default filled in (lengths in m, angles in
+            deg, speeds in m/s, times in s; lists as lists of floats).
+        waypoints: the ``[[mission.waypoint]]`` rows as (x_m, y_m, depth_m), for
+            ``type = "waypoints"``.
+    """
+
+    type: str
+    options: dict[str, Any] = field(default_factory=dict)
+    waypoints: tuple[tuple[float, float, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class GuidanceSpec:
+    """``[guidance]``: the guidance rate and whether the run ends with the mission.
+
+    Attributes:
+        rate_hz: guidance rate (Hz); its period is a whole number of control periods.
+        stop_when_done: end the run at the first control period after the mission
+            is complete (the summary's ``duration_s`` stays the scenario's).
+    """
+
+    rate_hz: float = 50.0
+    stop_when_done: bool = False
+
+
 @dataclass(frozen=True)
 class Expectation:
     """One ``[[expect]]`` block: a metric must stay within [min, max].
@@ -251,6 +289,8 @@ class Scenario:
     expect: tuple[Expectation, ...]
     params: VehicleParams = field(repr=False, compare=False)
     schema_version: int = SCHEMA_VERSION
+    guided: GuidedMission | None = None  # a [mission] type; then ``mission`` is ()
+    guidance: GuidanceSpec = field(default_factory=GuidanceSpec)
 
     @property
     def n_steps(self) -> int:
@@ -401,8 +441,8 @@ def _whole_steps(rate_hz: float, dt: float) -> bool:
 # --------------------------------------------------------------------------------------
 _TOP_KEYS = (
     "schema_version", "name", "description", "duration_s", "timestep_s", "seed",
-    "clamped", "vehicle", "environment", "initial", "mission", "controller", "output",
-    "expect",
+    "clamped", "vehicle", "environment", "initial", "mission", "guidance", "controller",
+    "output", "expect",
 )
 
 
@@ -530,9 +570,140 @@ def _value(ctx: _Ctx, key: str, value: Any, limit: float, limit_note: str) -> Va
     return _number(ctx, key, value, lo=-limit, hi=limit)
 
 
+_DEPTH_MAX = 10000.0  # m, as initial.depth_m
+_SPEED_MAX = 5.0  # m/s, guided missions' speeds
+
+# type -> {key: (kind, required, default)}; kind: "depth", "speed", "length", "pos",
+# "coord", "heading", "period", "xy", "depths", "headings"; a default of None means the
+# loader fills it in (see _guided).
+_GUIDED_KEYS: dict[str, dict[str, tuple[str, bool, Any]]] = {
+    "waypoints": {"speed_m_s": ("speed", False, 1.0)},
+    "lawnmower": {
+        "origin_m": ("xy", False, [0.0, 0.0]),
+        "width_m": ("length0", True, None),
+        "length_m": ("length", True, None),
+        "spacing_m": ("length", True, None),
+        "depth_m": ("depth", True, None),
+        "heading_deg": ("heading", False, 0.0),
+        "turn_radius_m": ("length", False, None),  # default: half the spacing
+        "speed_m_s": ("speed", False, 1.0),
+    },
+    "depth_steps": {
+        "depths_m": ("depths", True, None),
+        "period_s": ("period", True, None),
+        "heading_deg": ("heading", False, None),  # default: initial.heading_deg
+        "speed_m_s": ("speed", False, 1.0),
+    },
+    "heading_steps": {
+        "headings_deg": ("headings", True, None),
+        "period_s": ("period", True, None),
+        "depth_m": ("depth", False, None),  # default: initial.depth_m
+        "speed_m_s": ("speed", False, 1.0),
+    },
+    "station_keeping": {
+        "x_m": ("coord", True, None),
+        "y_m": ("coord", True, None),
+        "depth_m": ("depth", True, None),
+    },
+}
+
+
+def _guided_value(ctx: _Ctx, key: str, kind: str, value: Any) -> Any:
+    if kind == "speed":
+        return _number(ctx, key, value, lo=0.0, hi=_SPEED_MAX, lo_open=True)
+    if kind == "length":
+        return _number(ctx, key, value, lo=0.0, hi=1e5, lo_open=True)
+    if kind == "length0":
+        return _number(ctx, key, value, lo=0.0, hi=1e5)
+    if kind == "depth":
+        return _number(ctx, key, value, lo=0.0, hi=_DEPTH_MAX)
+    if kind == "coord":
+        return _number(ctx, key, value, lo=-1e6, hi=1e6)
+    if kind == "heading":
+        return _number(ctx, key, value, lo=-360.0, hi=360.0)
+    if kind == "period":
+        return _number(ctx, key, value, lo=0.0, hi=_MAX_DURATION, lo_open=True)
+    if kind == "xy":
+        if (not isinstance(value, list) or len(value) != 2
+                or not all(_is_number(x) and math.isfinite(x) for x in value)):
+            raise ctx.fail(key, f"= {_show(value)}: expected a list of 2 numbers")
+        return [float(x) for x in value]
+    # "depths" / "headings": a non-empty list of numbers in range
+    lo, hi, what = ((0.0, _DEPTH_MAX, "depths") if kind == "depths"
+                    else (-360.0, 360.0, "headings"))
+    if not isinstance(value, list) or not value:
+        raise ctx.fail(key, f"= {_show(value)}: expected a non-empty list of {what}")
+    return [_number(ctx, f"{key}[{i}]", x, lo=lo, hi=hi) for i, x in enumerate(value, 1)]
+
+
+def _guided(ctx: _Ctx, mission: dict, initial: InitialState, clamped: bool) -> GuidedMission:
+    kind = _string(ctx, "mission.type", mission["type"])
+    if kind not in MISSION_TYPES:
+        raise ctx.fail("mission.type", f"= {_show(kind)}: expected one of "
+                       + ", ".join(f'"{t}"' for t in MISSION_TYPES))
+    if clamped:
+        raise ctx.fail("mission.type", f"= {_show(kind)}: expected no guided mission with"
+                                       " clamped = true (the guidance flies the free hull)")
+    if "command" in mission:
+        raise ctx.fail("mission.command", f"expected no [[mission.command]] rows with"
+                                          f" mission.type = {_show(kind)}")
+    spec = _GUIDED_KEYS[kind]
+    known = ("type", *spec, *(("waypoint",) if kind == "waypoints" else ()))
+    required = [k for k, (_, req, _) in spec.items() if req]
+    required += ["waypoint"] if kind == "waypoints" else []
+    _check_keys(ctx, mission, "mission", known, required=required)
+    options: dict[str, Any] = {}
+    for key, (vkind, _, default) in spec.items():
+        if key in mission:
+            options[key] = _guided_value(ctx, f"mission.{key}", vkind, mission[key])
+        elif default is not None:
+            options[key] = default
+    if kind == "lawnmower":
+        options.setdefault("turn_radius_m", 0.5 * options["spacing_m"])
+    elif kind == "depth_steps":
+        options.setdefault("heading_deg", initial.heading_deg)
+    elif kind == "heading_steps":
+        options.setdefault("depth_m", initial.depth_m)
+    waypoints: list[tuple[float, float, float]] = []
+    if kind == "waypoints":
+        rows = mission["waypoint"]
+        if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
+            raise ctx.fail("mission.waypoint", "expected a non-empty list of"
+                                               " [[mission.waypoint]] tables")
+        for i, row in enumerate(rows, start=1):
+            key = f"mission.waypoint[{i}]"
+            _check_keys(ctx, row, key, ("x_m", "y_m", "depth_m"),
+                        required=("x_m", "y_m", "depth_m"))
+            waypoints.append((_guided_value(ctx, f"{key}.x_m", "coord", row["x_m"]),
+                              _guided_value(ctx, f"{key}.y_m", "coord", row["y_m"]),
+                              _guided_value(ctx, f"{key}.depth_m", "depth", row["depth_m"])))
+    return GuidedMission(type=kind, options=options, waypoints=tuple(waypoints))
+
+
+def _guidance(ctx: _Ctx, data: dict, guided: GuidedMission | None,
+              control_period: float) -> GuidanceSpec:
+    if "guidance" in data and guided is None:
+        raise ctx.fail("guidance", "expected only with a guided mission ([mission] type)")
+    g = _table(ctx, data, "guidance")
+    _check_keys(ctx, g, "guidance", ("rate_hz", "stop_when_done"))
+    default = min(50.0, 1.0 / control_period)
+    rate = _number(ctx, "guidance.rate_hz", g.get("rate_hz", default), lo=0.0, lo_open=True,
+                   hi=1.0 / control_period * (1.0 + _STEP_TOL))
+    k = 1.0 / (rate * control_period)
+    if abs(k - round(k)) > _STEP_TOL * max(1.0, k) or round(k) < 1:
+        raise ctx.fail("guidance.rate_hz", f"= {rate:g}: expected a rate whose period is a"
+                       f" whole number of control periods (controller.rate_hz ="
+                       f" {1.0 / control_period:g})")
+    return GuidanceSpec(rate_hz=rate,
+                        stop_when_done=_boolean(ctx, "guidance.stop_when_done",
+                                                g.get("stop_when_done", False)))
+
+
 def _mission(ctx: _Ctx, data: dict, params: VehicleParams) -> tuple[Command, ...]:
     mission = _table(ctx, data, "mission")
-    _check_keys(ctx, mission, "mission", ("command",))
+    if "type" in mission:
+        return ()
+    _check_keys(ctx, mission, "mission", ("command", "type"))
     rows = mission.get("command", [])
     if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
         raise ctx.fail("mission.command", "expected a list of [[mission.command]] tables")
@@ -659,8 +830,8 @@ def _output(ctx: _Ctx, data: dict, dt: float, control_rate: float) -> OutputSpec
     )
 
 
-def _expectations(ctx: _Ctx, data: dict) -> tuple[Expectation, ...]:
-    from auv_mj.runner import METRICS  # the runner owns the metric definitions
+def _expectations(ctx: _Ctx, data: dict, guided: bool = False) -> tuple[Expectation, ...]:
+    from auv_mj.runner import GUIDANCE_METRICS, METRICS  # the runner owns the metrics
 
     rows = data.get("expect", [])
     if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
@@ -670,9 +841,13 @@ def _expectations(ctx: _Ctx, data: dict) -> tuple[Expectation, ...]:
         key = f"expect[{i}]"
         _check_keys(ctx, row, key, ("metric", "min", "max", "after_s"), required=("metric",))
         metric = _string(ctx, f"{key}.metric", row["metric"])
-        if metric not in METRICS:
+        if metric in GUIDANCE_METRICS and not guided:
+            raise ctx.fail(f"{key}.metric", f"= {_show(metric)}: expected a guided mission"
+                                            " ([mission] type) for this metric")
+        if metric not in METRICS and metric not in GUIDANCE_METRICS:
+            known = [*METRICS, *GUIDANCE_METRICS]
             raise ctx.fail(
-                f"{key}.metric", f"= {_show(metric)}: unknown metric{_suggest(metric, METRICS)}"
+                f"{key}.metric", f"= {_show(metric)}: unknown metric{_suggest(metric, known)}"
             )
         lo = _number(ctx, f"{key}.min", row["min"]) if "min" in row else None
         hi = _number(ctx, f"{key}.max", row["max"]) if "max" in row else None
@@ -733,13 +908,16 @@ def scenario_from_dict(
     environment = _environment(ctx, data)
     initial = _initial(ctx, data, params, clamped)
     mission = _mission(ctx, data, params)
+    raw_mission = _table(ctx, data, "mission")
+    guided = _guided(ctx, raw_mission, initial, clamped) if "type" in raw_mission else None
     controller = _controller(ctx, data, dt, params)
+    guidance = _guidance(ctx, data, guided, 1.0 / controller.rate_hz)
     output = _output(ctx, data, dt, controller.rate_hz)
     if rerun is not None:
         output = dataclasses.replace(output, rerun=rerun)
     if report is not None:
         output = dataclasses.replace(output, report=report)
-    expect = _expectations(ctx, data)
+    expect = _expectations(ctx, data, guided is not None)
     return Scenario(
         path=path,
         name=name,
@@ -756,6 +934,8 @@ def scenario_from_dict(
         output=output,
         expect=expect,
         params=params,
+        guided=guided,
+        guidance=guidance,
     )
 
 
@@ -816,6 +996,19 @@ def _value_out(v: Value) -> Any:
     return dataclasses.asdict(v) if isinstance(v, Sine) else v
 
 
+def _mission_out(s: Scenario) -> dict[str, Any]:
+    g = s.guided
+    if g is None:
+        return {"command": [
+            {"t": c.t, "ramp_s": c.ramp_s, **{k: _value_out(v) for k, v in c.channels().items()}}
+            for c in s.mission
+        ]}
+    out: dict[str, Any] = {"type": g.type, **g.options}
+    if g.type == "waypoints":
+        out["waypoint"] = [{"x_m": x, "y_m": y, "depth_m": z} for x, y, z in g.waypoints]
+    return out
+
+
 def resolved_dict(s: Scenario) -> dict[str, Any]:
     """The scenario as a TOML-layout dict with every default written out."""
     env = s.environment
@@ -839,13 +1032,8 @@ def resolved_dict(s: Scenario) -> dict[str, Any]:
             },
         },
         "initial": dataclasses.asdict(s.initial),
-        "mission": {
-            "command": [
-                {"t": c.t, "ramp_s": c.ramp_s,
-                 **{k: _value_out(v) for k, v in c.channels().items()}}
-                for c in s.mission
-            ]
-        },
+        "mission": _mission_out(s),
+        **({"guidance": dataclasses.asdict(s.guidance)} if s.guided is not None else {}),
         "controller": {
             "rate_hz": s.controller.rate_hz,
             "kind": s.controller.kind,
