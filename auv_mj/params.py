@@ -473,6 +473,22 @@ def params_from_dict(data: dict[str, Any]) -> VehicleParams:
     return VehicleParams(name=name, **sections)
 
 
+def read_toml(path: Path, error: type[Exception], what: str) -> dict[str, Any]:
+    """Read a TOML file; every failure becomes ``error`` with a one-line message
+    that starts with the path (``what`` names the expected kind of file)."""
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise error(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise error(f"{path}: expected {what}, not a folder") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not valid TOML: {exc.reason}") from None
+
+
 def load_params(path: str | Path) -> VehicleParams:
     """Load and validate a vehicle parameter file.
 
@@ -481,13 +497,7 @@ def load_params(path: str | Path) -> VehicleParams:
             starts with the file path.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParamsError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, ParamsError, "a parameter file")
     try:
         return params_from_dict(data)
     except ParamsError as exc:

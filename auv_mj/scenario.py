@@ -28,14 +28,13 @@ import difflib
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from auv_mj import paths
 from auv_mj.environment import Current, HydroSwitches
-from auv_mj.params import ParamsError, VehicleParams, load_params, with_overrides
+from auv_mj.params import ParamsError, VehicleParams, load_params, read_toml, with_overrides
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -960,17 +959,7 @@ def load_scenario(
         ScenarioError: one line, ``FILE: key: expected ...``.
     """
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{path}: expected a scenario file, not a folder") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc.reason}") from None
+    data = read_toml(path, ScenarioError, "a scenario file")
     return scenario_from_dict(data, path, duration=duration, seed=seed, rerun=rerun,
                               report=report)
 
