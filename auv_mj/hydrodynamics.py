@@ -708,10 +708,3 @@ class HydroHook:
         )
         terms["duct_torque"] = q_duct
         terms["duct_force"] = f_duct
-
-
-def hull_velocity_body(d: mujoco.MjData, hull: int) -> np.ndarray:
-    """Hull body-frame velocity nu = [u v w p q r] (FLU) from a free-joint state."""
-    R = d.xmat[hull].reshape(3, 3)
-    return np.concatenate([R.T @ d.qvel[0:3], d.qvel[3:6]])
-

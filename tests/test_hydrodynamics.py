@@ -142,7 +142,6 @@ def test_any_symmetric_added_mass_enters_the_mass_matrix(hull_alone):
 
 
 def test_added_mass_one_and_a_half_times_the_body_mass_is_stable(hull_alone):
-    m = default_params()  # noqa: F841 (documentation of intent)
     h0 = hull_alone()
     mass = h0.model.body_mass[1]
     # 1.5 m in sway, centred on the CB (= CoM): move to the origin with H(r).
