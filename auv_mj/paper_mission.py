@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 
 from auv_mj import paths
+from auv_mj.compare import merge
 from auv_mj.runner import simulate
 from auv_mj.scenario import Scenario, scenario_from_dict
 
@@ -147,14 +148,6 @@ VARIANTS: tuple[Case, ...] = (
 """One change to case (c) at a time, to see what halves the band (bench)."""
 
 
-def _merge(into: dict, extra: dict) -> None:
-    for k, v in extra.items():
-        if isinstance(v, dict) and isinstance(into.get(k), dict):
-            _merge(into[k], v)
-        else:
-            into[k] = copy.deepcopy(v)
-
-
 def build_scenario(case: Case, *, duration: float | None = None,
                    log_rate_hz: float = 200.0) -> Scenario:
     """The validated scenario of a case.
@@ -171,8 +164,8 @@ def build_scenario(case: Case, *, duration: float | None = None,
     if isinstance(veh, str):
         veh = data["vehicle"] = {"params": veh}
     veh.setdefault("overrides", {}).update(case.overrides)
-    _merge(data.setdefault("controller", {}), case.controller)
-    _merge(data, case.top)
+    data["controller"] = merge(data.get("controller", {}), case.controller)
+    data = merge(data, case.top)
     data["output"] = {"log_rate_hz": log_rate_hz, "rerun": False, "report": False}
     data["expect"] = []
     data["name"] = f"paper_mission_{case.key}"

@@ -252,6 +252,12 @@ class WristDrive:
                           " output filter", "rad/s", 0.0, 1e3, lo_open=True, fields=_T),
         "min_flow": _num("min_flow", "floor on the duct's axial flow in the feedback's"
                          " torque sensitivity", "m/s", 0.0, 10.0, lo_open=True, fields=_T),
+        "ff_range_rpm": _num("ff_range_rpm", "search range of the feed-forward's"
+                             " torque balance", "rpm", 0.0, 600.0, lo_open=True,
+                             fields=_T),
+        "max_lead_deg": _num("max_lead_deg", "anti-windup: the most the commanded duct"
+                             " spin angle may lead the measured one", "deg", 0.0, 180.0,
+                             lo_open=True, fields=_T),
     }
 
     def __init__(self, sim: Simulator, *, kind: str = "servo",
@@ -576,16 +582,20 @@ def build_guidance(sim: Simulator, scenario: Scenario) -> gd.GuidedChannels:
     if g is None:
         raise ValueError("build_guidance: the scenario has no [mission] type")
     o, ini = g.options, scenario.initial
+    spec = scenario.guidance
     rad = math.radians
+
+    def los(speed: float) -> gd.LOSParams:
+        return gd.LOSParams(**spec.los, default_speed=speed)
     if g.type == "waypoints":
         start = gd.Waypoint(ini.x_m, ini.y_m, ini.depth_m, o["speed_m_s"], False)
         pts = [start] + [gd.Waypoint(x, y, z, o["speed_m_s"]) for x, y, z in g.waypoints]
-        mission = gd.WaypointMission(pts, gd.LOSParams(default_speed=o["speed_m_s"]))
+        mission = gd.WaypointMission(pts, los(o["speed_m_s"]))
     elif g.type == "lawnmower":
         pts = gd.lawnmower(tuple(o["origin_m"]), o["width_m"], o["length_m"], o["spacing_m"],
                            o["depth_m"], rad(o["heading_deg"]), speed=o["speed_m_s"],
                            turn_radius=o["turn_radius_m"])
-        mission = gd.WaypointMission(pts, gd.LOSParams(default_speed=o["speed_m_s"]))
+        mission = gd.WaypointMission(pts, los(o["speed_m_s"]))
     elif g.type == "depth_steps":
         mission = gd.depth_steps(o["depths_m"], o["period_s"], heading=rad(o["heading_deg"]),
                                  speed=o["speed_m_s"])
@@ -595,7 +605,8 @@ def build_guidance(sim: Simulator, scenario: Scenario) -> gd.GuidedChannels:
     else:  # station_keeping
         mission = gd.StationKeeping(o["x_m"], o["y_m"], o["depth_m"])
     guidance = gd.Guidance(mission, gd.ThrustAllocator.for_wrist(sim.wrist),
-                           gd.AutopilotGains(), gd.SpeedTable.from_params(sim.params))
+                           gd.AutopilotGains(**spec.autopilot),
+                           gd.SpeedTable.from_params(sim.params))
     return gd.GuidedChannels(guidance, 1.0 / scenario.guidance.rate_hz)
 
 
@@ -945,6 +956,8 @@ class _Loop:
         if ctl.trim:
             self.trim = TrimController(self.coefficients, TrimGains(**ctl.trim_gains),
                                        self.period)
+            self._max_lead = math.radians(self.trim.gains.max_lead_deg)
+        self.spin_lead_ticks = 0  # control periods in which the spin lead was bounded
         self.duct_model = DuctTorqueModel(self.coefficients)
         sw = sim.environment.switches if sim.environment is not None else None
         self._duct_torque_on = bool(sw and sw.duct_torque and sw.propeller)
@@ -1108,7 +1121,13 @@ class _Loop:
         self.spin = ms.advance_spin(t) + self.trim_angle
         roll, p, n_rev, u = self.measure()
         if self.trim is not None:
+            lead = self._spin_lead()
             self.trim_out = self.trim.update(roll, p, n_rev, u)
+            if lead and lead * self.trim_out.spin_rate > 0.0:
+                # still pushing the way the servos cannot follow: restart the trim's
+                # filter from the duct's own spin (its share of it)
+                self.trim_out = self.trim.track(
+                    self._duct_rate() - self.cmd["duct_spin_rpm"] * _RPM)
             self.trim_rate = self.trim_out.spin_rate
             self.trim_accel = self.trim_out.spin_accel
         sp = self.planner.plan(t, self._command(t))
@@ -1120,6 +1139,34 @@ class _Loop:
         sim.data.ctrl[sim.screw_motor_id] = self.cmd["screw_rpm"] * _RPM
         self.ticks += 1
         self.saturated_ticks += sp.saturated
+
+    def _spin_lead(self) -> float:
+        """Anti-windup of the trim's spin angle (``trim_gains.max_lead_deg``).
+
+        Moves the trim's share of the commanded spin back so that the whole command
+        leads the measured duct spin by at most the bound; returns the sign of the
+        lead when it did (0.0 otherwise). Only in the ``axis`` spin mode, where the
+        commanded spin angle and the measured one (:func:`auv_mj.wrist.thrust_angles`
+        of the platform) are the same coordinate.
+        """
+        if self.planner.spin_mode != "axis":
+            return 0.0
+        measured = wk.thrust_angles(self.sim.platform_rotation())[2]
+        e = math.remainder(self.spin - measured, 2.0 * math.pi)
+        bound = self._max_lead
+        if abs(e) <= bound:
+            return 0.0
+        excess = e - math.copysign(bound, e)
+        self.trim_angle -= excess
+        self.spin -= excess
+        self.spin_lead_ticks += 1
+        return math.copysign(1.0, e)
+
+    def _duct_rate(self) -> float:
+        """The duct's measured spin rate relative to the hull about its axis (rad/s)."""
+        sim, d = self.sim, self.sim.data
+        w_rel = d.cvel[sim.body_ids[N.WRIST_PLATFORM]][:3] - d.cvel[sim.body_ids[N.HULL]][:3]
+        return float(w_rel @ sim.thrust_axis_world())
 
     @property
     def theta_ref(self) -> np.ndarray:

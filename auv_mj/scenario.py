@@ -244,10 +244,16 @@ class GuidanceSpec:
         rate_hz: guidance rate (Hz); its period is a whole number of control periods.
         stop_when_done: end the run at the first control period after the mission
             is complete (the summary's ``duration_s`` stays the scenario's).
+        autopilot: ``[guidance.autopilot]``, every field of
+            :class:`auv_mj.guidance.AutopilotGains` (defaults filled in).
+        los: ``[guidance.los]``, the fields of :class:`auv_mj.guidance.LOSParams`
+            but ``default_speed`` (the mission's ``speed_m_s`` owns it).
     """
 
     rate_hz: float = 50.0
     stop_when_done: bool = False
+    autopilot: dict[str, Any] = field(default_factory=dict)
+    los: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -683,8 +689,10 @@ def _guidance(ctx: _Ctx, data: dict, guided: GuidedMission | None,
               control_period: float) -> GuidanceSpec:
     if "guidance" in data and guided is None:
         raise ctx.fail("guidance", "expected only with a guided mission ([mission] type)")
+    from auv_mj.guidance import AutopilotGains, LOSParams
+
     g = _table(ctx, data, "guidance")
-    _check_keys(ctx, g, "guidance", ("rate_hz", "stop_when_done"))
+    _check_keys(ctx, g, "guidance", ("rate_hz", "stop_when_done", "autopilot", "los"))
     default = min(50.0, 1.0 / control_period)
     rate = _number(ctx, "guidance.rate_hz", g.get("rate_hz", default), lo=0.0, lo_open=True,
                    hi=1.0 / control_period * (1.0 + _STEP_TOL))
@@ -693,9 +701,39 @@ def _guidance(ctx: _Ctx, data: dict, guided: GuidedMission | None,
         raise ctx.fail("guidance.rate_hz", f"= {rate:g}: expected a rate whose period is a"
                        f" whole number of control periods (controller.rate_hz ="
                        f" {1.0 / control_period:g})")
-    return GuidanceSpec(rate_hz=rate,
-                        stop_when_done=_boolean(ctx, "guidance.stop_when_done",
-                                                g.get("stop_when_done", False)))
+    return GuidanceSpec(
+        rate_hz=rate,
+        stop_when_done=_boolean(ctx, "guidance.stop_when_done",
+                                g.get("stop_when_done", False)),
+        autopilot=_dataclass_table(ctx, _table(ctx, g, "autopilot", "guidance"),
+                                   "guidance.autopilot", AutopilotGains),
+        los=_dataclass_table(ctx, _table(ctx, g, "los", "guidance"), "guidance.los",
+                             LOSParams, exclude=("default_speed",)),
+    )
+
+
+def _dataclass_table(ctx: _Ctx, table: dict, prefix: str, cls,
+                     exclude: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A table of a dataclass's fields (booleans where the default is one, finite
+    numbers otherwise), checked by the class itself; returns every field but
+    ``exclude``, defaults filled in. The class's ``ValueError`` ("name = value:
+    expected ...") becomes the loader's one-line error on ``prefix.name``."""
+    names = [f.name for f in dataclasses.fields(cls) if f.name not in exclude]
+    _check_keys(ctx, table, prefix, names)
+    defaults = cls()
+    values: dict[str, Any] = {}
+    for name, value in table.items():
+        key = f"{prefix}.{name}"
+        if isinstance(getattr(defaults, name), bool):
+            values[name] = _boolean(ctx, key, value)
+        else:
+            values[name] = _number(ctx, key, value)
+    try:
+        checked = cls(**values)
+    except ValueError as exc:
+        name, _, rest = str(exc).partition(" = ")
+        raise ctx.fail(f"{prefix}.{name}", f"= {rest}") from None
+    return {n: getattr(checked, n) for n in names}
 
 
 def _mission(ctx: _Ctx, data: dict, params: VehicleParams) -> tuple[Command, ...]:

@@ -27,7 +27,14 @@ the same functions the hydrodynamic hook applies. q_d is not monotonic in Omega
 Omega = 0: it scans outwards from 0 in steps of ``scan_step`` to the first sign
 change, then refines it by the Illinois (modified regula falsi) method to 1e-9 rad/s.
 If there is none within +/- ``max_spin`` it returns the scanned point with the
-smallest residual and says it saturated. Results are cached on (n, u) rounded to
+smallest residual and says it saturated. The range is ``ff_range_rpm`` (10 rpm),
+not the whole ``max_spin_rpm``: the fins stall as the duct counter-rotates, so where
+the root near 0 vanishes (a fold: at 1 m/s from about 420 rpm of screw speed, which
+the speed loop asks for in every turn) the next root lies 30 to 60 rpm away, for the
+last 0.1 N m or so of torque (0.3 deg of roll against W BG); the best point within
+the range and the feedback leave that residual instead. At 1000 rpm straight ahead
+the root is -5.8 rpm, inside the range.
+Results are cached on (n, u) rounded to
 0.02 rev/s (1.2 rpm) and 0.01 m/s (the nearest grid point is solved, so the result does
 not depend on the history), so a steady run solves once and a screw ramp to 1000 rpm
 about 800 times; the rounding moves Omega_ff by less than 0.02 rad/s, which the
@@ -51,9 +58,17 @@ it pushes (conditional integration) and bounded so that k_i integral / |D| stays
 within 2 max_spin (anti-windup).
 
 Default gains (torque units) for the default vehicle: restoring stiffness W BG =
-23 N m/rad and roll inertia about 1.4 kg m^2 (roll mode 4 rad/s): k_d = 3 N m s/rad
-(damping ratio from about 0.03 to 0.3), k_p = 10 N m/rad, k_i = 8 N m/(rad s) (the
-integral settles in a few seconds).
+23 N m/rad and roll inertia about 1.4 kg m^2 (roll mode 4 rad/s, damped only by the
+stator fins: damping ratio about 0.013, so a disturbed roll rings for tens of
+seconds): k_d = 3 N m s/rad (damping ratio up to 0.3 while the duct's torque and the
+servos' current allow), and a gentle k_p = 2 N m/rad, k_i = 0.5 N m/(rad s) (integral
+time 4 s) for the steady part that the feed-forward's model misses. A turn heels the
+hull by a few degrees for tens of seconds and the duct can produce only about +/- 0.3
+N m within its range; stiffer roll-angle gains (10 and 8 were the first choice)
+spin the duct at 50 rpm rms through every turn without holding the roll, load the
+servos that steer, and made the survey worse than with no trim at all
+(``benchmarks/survey_comparison.py``: still-water survey roll rms 2.6 against 1.3 deg,
+servo energy 4.5 against 1.5 kJ; with the trim off 1.8 deg and 0.3 kJ).
 """
 
 from __future__ import annotations
@@ -84,16 +99,22 @@ class TrimGains:
         max_accel_rpm_s: |dOmega/dt| limit (rpm/s) of the output filter.
         bandwidth: natural frequency (rad/s) of the critically damped output filter.
         min_flow: floor on V_x (m/s) in the sensitivity D(V_x) of the feedback.
+        max_lead_deg: anti-windup of the spin *angle* (deg): the most the commanded
+            duct spin may run ahead of the measured one (see :meth:`TrimController.track`).
+        ff_range_rpm: the feed-forward's search range (rpm): beyond it the torque
+            balance is not chased (see below); at most ``max_spin_rpm``.
     """
 
-    kp: float = 10.0
-    ki: float = 8.0
+    kp: float = 2.0
+    ki: float = 0.5
     kd: float = 3.0
     feedforward: bool = True
     max_spin_rpm: float = 120.0
     max_accel_rpm_s: float = 60.0
     bandwidth: float = 10.0
     min_flow: float = 0.5
+    max_lead_deg: float = 3.0
+    ff_range_rpm: float = 10.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -104,7 +125,8 @@ class TrimGains:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"TrimGains.{f.name} = {v!r}: expected a finite number")
-            positive = f.name in ("max_spin_rpm", "max_accel_rpm_s", "bandwidth", "min_flow")
+            positive = f.name in ("max_spin_rpm", "max_accel_rpm_s", "bandwidth", "min_flow",
+                                  "max_lead_deg", "ff_range_rpm")
             if (positive and not v > 0.0) or v < 0.0:
                 raise ValueError(
                     f"TrimGains.{f.name} = {v!r}: expected {'> 0' if positive else '>= 0'}"
@@ -271,12 +293,14 @@ class TrimController:
         self.model = DuctTorqueModel(coefficients)
         self.period = float(period)
         self._max = self.gains.max_spin_rpm * _RPM
+        self._ff_max = min(self.gains.ff_range_rpm, self.gains.max_spin_rpm) * _RPM
         self._amax = self.gains.max_accel_rpm_s * _RPM
         self.reset()
 
     def reset(self) -> None:
         """Zero the integrator and the output filter."""
         self.integral = 0.0  # rad s
+        self._integral_before = 0.0
         self.spin_rate = 0.0  # rad/s, the filter's state (the output now)
         self.last = TrimOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
 
@@ -297,7 +321,7 @@ class TrimController:
         """
         g = self.gains
         if g.feedforward:
-            ff, residual, ff_sat = self.model.trim_spin(n_rev, u, self._max)
+            ff, residual, ff_sat = self.model.trim_spin(n_rev, u, self._ff_max)
         else:
             ff, residual, ff_sat = 0.0, 0.0, False
         _, _, vx = self.model.operating_point(n_rev, u)
@@ -310,6 +334,7 @@ class TrimController:
         # Conditional integration: not while the clamp holds the target against the
         # direction the integral would push it (d Omega / d integral = -k_i / D > 0
         # for roll > 0).
+        self._integral_before = self.integral
         if not (clamped and roll * (raw - target) > 0.0):
             self.integral += roll * self.period
             if g.ki > 0.0:
@@ -324,4 +349,25 @@ class TrimController:
         self.spin_rate = om + acc * T  # the state at the next update
         self.last = TrimOutput(om, acc, ff, fb, target, residual,
                                bool(clamped or limited or ff_sat))
+        return self.last
+
+    def track(self, rate: float) -> TrimOutput:
+        """Anti-windup of the spin angle, after :meth:`update` in the same period.
+
+        The trim commands a spin *rate*; the planner integrates it into the spin angle
+        the servos are asked to hold. When the servos cannot follow (their current
+        limit, shared with the steering), that angle would run away from the duct's
+        and unwind later, against the roll it was meant to damp: with the default
+        vehicle a 600 rpm/s acceleration limit then rolled the hull over. The caller
+        (:class:`auv_mj.runner`'s loop) keeps the commanded angle within
+        ``max_lead_deg`` of the measured one and, while that bound holds it, calls this
+        with the duct's measured spin rate (the trim's share, rad/s): the output filter
+        restarts from it, its acceleration from zero, and this period's integration of
+        the roll integral is undone (back-calculation, Astrom and Hagglund,
+        *Advanced PID Control*, 2006, sec. 3.5).
+        """
+        self.integral = self._integral_before
+        self.spin_rate = float(rate)
+        self.last = TrimOutput(float(rate), 0.0, self.last.feedforward, self.last.feedback,
+                               self.last.target, self.last.residual, True)
         return self.last

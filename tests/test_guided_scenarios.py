@@ -122,3 +122,58 @@ def test_a_guided_run_stops_with_its_mission(tmp_path, capsys):
     assert set(GUIDANCE_COLUMNS) <= set(series)
     assert math.isclose(series["t_s"][-1], stop, abs_tol=1e-9)
     assert series["mission_done"][-1] == 1.0
+
+
+def test_autopilot_and_los_tables_round_trip_and_reach_the_guidance(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(HEAD + MISSIONS["lawnmower"] + "\n[guidance.autopilot]\nheading_kp = 2.5\n"
+                    "max_rpm = 1200\n[guidance.los]\nlookahead = 4.0\nswitch_on_pass = false\n")
+    s = load_scenario(path)
+    assert s.guidance.autopilot["heading_kp"] == 2.5 and s.guidance.autopilot["max_rpm"] == 1200
+    assert s.guidance.autopilot["pitch_kp"] == 3.0  # defaults filled in
+    assert s.guidance.los == {"lookahead": 4.0, "acceptance_radius": 1.0,
+                              "switch_on_pass": False, "integral_gain": 0.0,
+                              "max_integral": 20.0}
+    back = tmp_path / "back.toml"
+    back.write_text(dumps_toml(resolved_dict(s)))
+    assert load_scenario(back).replace(path=path) == s
+    from auv_mj.runner import build_guidance, build_simulator
+
+    sim = build_simulator(s)
+    try:
+        g = build_guidance(sim, s).guidance
+        assert g.gains.heading_kp == 2.5 and g.gains.max_rpm == 1200
+        assert g.mission.los.params.lookahead == 4.0
+        assert g.mission.los.params.default_speed == 1.0  # the mission's speed_m_s
+    finally:
+        sim.close()
+
+
+@pytest.mark.parametrize("table, message", [
+    ("[guidance.autopilot]\nheading_kp = -1.0\n",
+     r"guidance\.autopilot\.heading_kp = -1\.0: expected >= 0$"),
+    ("[guidance.autopilot]\nmin_rpm = 900\nmax_rpm = 800\n",
+     r"guidance\.autopilot\.max_rpm = 800\.0: expected > min_rpm$"),
+    ("[guidance.autopilot]\nheading_gain = 1.0\n", r"guidance\.autopilot\.heading_gain"),
+    ("[guidance.los]\ndefault_speed = 2.0\n", r"guidance\.los\.default_speed"),
+    ("[guidance.los]\nswitch_on_pass = 1\n", r"guidance\.los\.switch_on_pass = 1: expected"),
+    ("[guidance.los]\nlookahead = 0.0\n", r"guidance\.los\.lookahead = 0\.0: expected > 0$"),
+    ("[guidance]\nlos = 3\n", r"guidance\.los = 3: expected a table$"),
+])
+def test_bad_autopilot_and_los_entries_are_one_line_errors(tmp_path, table, message):
+    text = HEAD + MISSIONS["lawnmower"] + "\n" + table
+    with pytest.raises(ScenarioError, match=message):
+        scenario_from_dict(tomllib.loads(text), tmp_path / "x.toml")
+
+
+def test_the_acceptance_radius_from_the_file_decides_when_the_mission_ends(tmp_path):
+    """The waypoint 1.5 m ahead: reached within 1.0 s with the default 1 m acceptance
+    radius (the test above), after 1.0 s with 0.3 m (1.2 m to go at about 1 m/s)."""
+    path = tmp_path / "s.toml"
+    path.write_text(HEAD + MISSIONS["waypoints"].split("[[mission.waypoint]]\nx_m = 20")[0]
+                    + "\n[guidance]\nstop_when_done = true\n[guidance.los]\n"
+                    "acceptance_radius = 0.3\n\n[output]\nrerun = false\nreport = false\n")
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    stop = json.loads((out / "summary.json").read_text())["stopped_at_s"]
+    assert stop is not None and 1.0 < stop < 1.6

@@ -16,6 +16,7 @@ import pytest
 from auv_mj import paths
 from auv_mj.cli import main
 from auv_mj.environment import Current, HydroSwitches
+from auv_mj.guidance import AutopilotGains, LOSParams
 from auv_mj.runner import METRICS, MissionExecutor, WristDrive
 from auv_mj.scenario import (
     Command,
@@ -195,6 +196,8 @@ def test_the_schema_reference_names_every_switch_gain_and_metric():
     names += list(WristDrive.GAINS) + list(WristDrive.SERVO) + list(WristDrive.TRIM)
     names += list(METRICS) + ["kind", "spin_mode", "max_condition", "trim"]
     names += [p.name for p in bundled_scenarios()]
+    names += [f.name for f in dataclasses.fields(AutopilotGains)]
+    names += [f.name for f in dataclasses.fields(LOSParams) if f.name != "default_speed"]
     missing = [n for n in names if f"`{n}" not in text and f"{n} =" not in text]
     assert missing == []
 

@@ -123,4 +123,56 @@ def test_free_vehicle_holds_its_roll_with_the_trim_on():
     assert abs(roll) < 0.5
     assert abs(roll) < 0.46 / 5
     assert np.abs(s["roll_deg"][m]).max() < 0.3
-    assert -10.0 < spin < -2.0  # measured -4.6 rpm (feed-forward -5.8 rpm)
+    assert -10.0 < spin < -2.0  # measured -5.9 rpm (feed-forward -5.9 rpm)
+
+
+def test_track_restarts_the_filter_and_undoes_the_integration(model):
+    """Back-calculation: track(rate) sets the output rate, zeroes its acceleration,
+    takes back this period's integration of the roll, and flags the output."""
+    tc = TrimController(model.c, TrimGains(feedforward=False), period=1e-3)
+    for _ in range(50):
+        tc.update(0.1, 0.0, N_REV, 2.89)
+    before = tc.integral
+    tc.update(0.1, 0.0, N_REV, 2.89)
+    assert tc.integral > before
+    out = tc.track(0.7)
+    assert tc.integral == before
+    assert (out.spin_rate, out.spin_accel, out.saturated) == (0.7, 0.0, True)
+    nxt = tc.update(0.1, 0.0, N_REV, 2.89)
+    assert nxt.spin_rate == 0.7  # the filter continues from the tracked rate
+    with pytest.raises(ValueError, match="expected > 0"):
+        TrimGains(max_lead_deg=0.0)
+
+
+def _roll_decay(trim_gains: dict, duration: float):
+    """The free vehicle at 1 m/s (356 rpm, its self-propulsion screw speed) released
+    with 15 deg of roll, the trim on."""
+    data = {
+        "schema_version": 1, "name": "roll_decay", "description": "roll decay",
+        "duration_s": duration, "timestep_s": 0.002,
+        "initial": {"depth_m": 5.0, "speed_m_s": 1.0, "roll_deg": 15.0},
+        "mission": {"command": [{"t": 0.0, "screw_rpm": 356.0}]},
+        "controller": {"trim": True, "trim_gains": trim_gains},
+        "output": {"log_rate_hz": 50.0, "rerun": False, "report": False},
+    }
+    return simulate(scenario_from_dict(data, paths.scenarios_dir() / "x.toml")).series()
+
+
+def test_spin_anti_windup_keeps_the_roll_loop_stable():
+    """Regression: with a 600 rpm/s spin acceleration limit the servos cannot follow
+    the trim's spin (their current limit) and, before the spin-angle anti-windup, the
+    commanded angle ran away and the hull rolled over (142 deg half peak-to-peak after
+    10 s, measured at 1 ms). With it the roll decays: measured 0.5 deg half
+    peak-to-peak over 4..8 s (2 ms steps) from the 15 deg release (4.4 deg with the
+    earlier, stiffer roll-angle gains kp 10, ki 8); the bound is half the release,
+    which the unbounded run misses by far."""
+    s = _roll_decay({"max_accel_rpm_s": 600.0}, 8.0)
+    m = s["t_s"] >= 4.0
+    half = 0.5 * float(np.ptp(s["roll_deg"][m]))
+    print(f"\n600 rpm/s: roll half peak-to-peak over 4..8 s {half:.2f} deg")
+    assert half < 7.5
+    assert np.abs(s["roll_deg"]).max() < 16.0
+    # The same run with the bound out of the way (180 deg) is the old behaviour:
+    # measured 40 deg half peak-to-peak, growing.
+    w = _roll_decay({"max_accel_rpm_s": 600.0, "max_lead_deg": 180.0}, 8.0)
+    assert 0.5 * float(np.ptp(w["roll_deg"][w["t_s"] >= 4.0])) > 2.0 * half
