@@ -255,6 +255,11 @@ class WristDrive:
         "ff_range_rpm": _num("ff_range_rpm", "search range of the feed-forward's"
                              " torque balance", "rpm", 0.0, 600.0, lo_open=True,
                              fields=_T),
+        "yield_to_steering": OptionSpec(True, "bool", "the trim slows its spin down"
+                                        " while the servos cannot follow the steering"),
+        "yield_current": _num("yield_current", "wrist motor current, as a fraction of"
+                              " the limit, above which the trim yields", "-", 0.0, 1.0,
+                              lo_open=True, fields=_T),
         "max_lead_deg": _num("max_lead_deg", "anti-windup: the most the commanded duct"
                              " spin angle may lead the measured one", "deg", 0.0, 180.0,
                              lo_open=True, fields=_T),
@@ -333,6 +338,15 @@ class WristDrive:
             self._pd.apply(theta + rate * self.period, rate)
             ctrl = self.sim.data.ctrl[self.sim.wrist_motor_ids]
             self._sat = int((np.abs(ctrl) >= self._vs * (1 - 1e-12)).sum())
+
+    def current_fraction(self) -> float:
+        """The largest wrist motor current as a fraction of the amplifier limit (0 for
+        the ideal drive, whose PD has no current)."""
+        if self._servo is None:
+            return 0.0
+        sim = self.sim
+        amps = motor_currents(sim.model, sim.data, sim.wrist_motor_ids)
+        return float(np.abs(amps).max()) / sim.params.servo.current_limit
 
     def signals(self) -> dict[str, float]:
         """Drive signals for the time series (name with unit -> value)."""
@@ -1122,7 +1136,15 @@ class _Loop:
         roll, p, n_rev, u = self.measure()
         if self.trim is not None:
             lead = self._spin_lead()
-            self.trim_out = self.trim.update(roll, p, n_rev, u)
+            # Steering first: while a wrist motor is near its current limit, or the
+            # last set-points asked the joints for more than they can do (at the cone's
+            # edge one joint races at three times the spin rate), the trim slows its
+            # spin down (TrimGains.yield_current).
+            tg = self.trim.gains
+            busy = tg.yield_to_steering and (
+                self.drive.current_fraction() > tg.yield_current
+                or (self.setpoint is not None and self.setpoint.rate_limited))
+            self.trim_out = self.trim.update(roll, p, n_rev, u, hold=busy)
             if lead and lead * self.trim_out.spin_rate > 0.0:
                 # still pushing the way the servos cannot follow: restart the trim's
                 # filter from the duct's own spin (its share of it)

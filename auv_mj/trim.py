@@ -103,6 +103,14 @@ class TrimGains:
             duct spin may run ahead of the measured one (see :meth:`TrimController.track`).
         ff_range_rpm: the feed-forward's search range (rpm): beyond it the torque
             balance is not chased (see below); at most ``max_spin_rpm``.
+        yield_to_steering: priority to the steering: while a wrist motor's current
+            is above ``yield_current`` of the amplifier limit, or the planner's
+            set-points ask the joints for more than they can do (``rate_limited``),
+            the runner asks :meth:`TrimController.update` to ``hold`` (slow the spin
+            down). In the cross-current survey this took the peak roll from 22 to
+            5.5 deg: at the cone's edge one joint races at about three times the spin
+            rate and, current-limited, overran its set-point by 85 deg.
+        yield_current: that current fraction (-).
     """
 
     kp: float = 2.0
@@ -110,23 +118,25 @@ class TrimGains:
     kd: float = 3.0
     feedforward: bool = True
     max_spin_rpm: float = 120.0
-    max_accel_rpm_s: float = 60.0
+    max_accel_rpm_s: float = 150.0
     bandwidth: float = 10.0
     min_flow: float = 0.5
     max_lead_deg: float = 3.0
     ff_range_rpm: float = 10.0
+    yield_to_steering: bool = True
+    yield_current: float = 0.8
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "feedforward":
+            if f.name in ("feedforward", "yield_to_steering"):
                 if not isinstance(v, bool):
-                    raise ValueError(f"TrimGains.feedforward = {v!r}: expected a bool")
+                    raise ValueError(f"TrimGains.{f.name} = {v!r}: expected a bool")
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"TrimGains.{f.name} = {v!r}: expected a finite number")
             positive = f.name in ("max_spin_rpm", "max_accel_rpm_s", "bandwidth", "min_flow",
-                                  "max_lead_deg", "ff_range_rpm")
+                                  "max_lead_deg", "ff_range_rpm", "yield_current")
             if (positive and not v > 0.0) or v < 0.0:
                 raise ValueError(
                     f"TrimGains.{f.name} = {v!r}: expected {'> 0' if positive else '>= 0'}"
@@ -304,7 +314,8 @@ class TrimController:
         self.spin_rate = 0.0  # rad/s, the filter's state (the output now)
         self.last = TrimOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
 
-    def update(self, roll: float, roll_rate: float, n_rev: float, u: float) -> TrimOutput:
+    def update(self, roll: float, roll_rate: float, n_rev: float, u: float, *,
+               hold: bool = False) -> TrimOutput:
         """One period: the spin rate now and its acceleration over the period.
 
         The output filter is critically damped, Omega'' = w^2 (target - Omega) -
@@ -318,6 +329,9 @@ class TrimController:
             roll_rate: measured roll rate p (rad/s, about hull x).
             n_rev: measured screw speed (rev/s).
             u: measured surge speed through the water (m/s).
+            hold: yield this period, e.g. while the servos cannot follow the
+                steering: the spin rate falls towards 0 at ``max_accel``, the integral
+                is kept; flagged saturated.
         """
         g = self.gains
         if g.feedforward:
@@ -335,7 +349,7 @@ class TrimController:
         # direction the integral would push it (d Omega / d integral = -k_i / D > 0
         # for roll > 0).
         self._integral_before = self.integral
-        if not (clamped and roll * (raw - target) > 0.0):
+        if not hold and not (clamped and roll * (raw - target) > 0.0):
             self.integral += roll * self.period
             if g.ki > 0.0:
                 bound = 2.0 * self._max * abs(D) / g.ki
@@ -343,8 +357,11 @@ class TrimController:
         w, T = g.bandwidth, self.period
         om, om_d = self.spin_rate, self.last.spin_accel
         jerk = w * w * (target - om) - 2.0 * w * om_d
-        acc = om_d + jerk * T
-        limited = abs(acc) > self._amax
+        if hold:  # yield: slow the spin down at the acceleration limit
+            acc = -math.copysign(min(self._amax, abs(om) / T), om) if om else 0.0
+        else:
+            acc = om_d + jerk * T
+        limited = hold or abs(acc) > self._amax
         acc = min(max(acc, -self._amax), self._amax)
         self.spin_rate = om + acc * T  # the state at the next update
         self.last = TrimOutput(om, acc, ff, fb, target, residual,

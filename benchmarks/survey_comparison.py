@@ -6,7 +6,7 @@ OUT/comparison.md with the table, printing it too.
 
 Usage::
 
-    python benchmarks/survey_comparison.py OUT                  # both surveys, ~5 min on 2 cores
+    python benchmarks/survey_comparison.py OUT     # both surveys and the tight turn, ~10 min on 2 cores
     python benchmarks/survey_comparison.py OUT --scenario survey_still --jobs 2
 """
 
@@ -24,14 +24,14 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("out", help="output folder (created; must not hold earlier runs)")
     p.add_argument("--scenario", action="append",
-                   help="bundled scenario name (repeatable; default: survey_still and"
-                        " survey_cross_current)")
+                   help="bundled scenario name (repeatable; default: survey_still,"
+                        " survey_cross_current and tight_turn)")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--duration", type=float, default=None,
                    help="replace the scenarios' duration_s (s)")
     a = p.parse_args(argv)
     out = Path(a.out)
-    names = a.scenario or ["survey_still", "survey_cross_current"]
+    names = a.scenario or ["survey_still", "survey_cross_current", "tight_turn"]
     parts = [
         "# Survey comparison (issue 6 item 5)\n",
         f"`python benchmarks/survey_comparison.py {a.out}`; every run folder is under"
