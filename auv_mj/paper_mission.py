@@ -35,7 +35,11 @@ compensation loop (80 % of the Coulomb level). Also: the stand-in "ideal drive" 
 stiff joint PD, near-perfect actuators), the paper's constant K_Q = 0.015 instead of
 the B-series torque, and the paper's spin mode (the same angle added to all three
 actuators). :data:`VARIANTS` change one thing of case (c) at a time to see what halves
-the band. :func:`roll_experiment` runs the free vehicle straight at 1000 rpm with the
+the band. :data:`SPIN_CASES` repeat (a)-(c) with the duct at -20 rpm: there the
+paper's order (ideal best, uncompensated friction worst) holds on the propeller axis,
+which at -60 rpm it does not (the friction is a common-mode lag at both spins, and
+``case_stats`` splits the actuator errors into that common mode and the differential
+rest). :func:`roll_experiment` runs the free vehicle straight at 1000 rpm with the
 trim control off and on.
 
 Run ``python benchmarks/paper_mission.py OUT`` (or :func:`write_report`).
@@ -64,6 +68,7 @@ __all__ = [
     "CaseResult",
     "CASES",
     "VARIANTS",
+    "SPIN_CASES",
     "PAPER_BAND_DEG",
     "build_scenario",
     "run_case",
@@ -147,6 +152,27 @@ VARIANTS: tuple[Case, ...] = (
 )
 """One change to case (c) at a time, to see what halves the band (bench)."""
 
+SPIN_STUDY_RPM = -20.0
+"""The slower duct spin of :data:`SPIN_CASES` (rpm; the paper's is -60)."""
+
+
+def _with_spin(case: Case, rpm: float) -> Case:
+    """The case with the mission's duct spin at ``rpm`` (the rest of the law kept)."""
+    path = paths.scenarios_dir() / f"paper_mission_{case.base}.toml"
+    with path.open("rb") as fh:
+        commands = copy.deepcopy(tomllib.load(fh)["mission"]["command"])
+    for row in commands:
+        if "duct_spin_rpm" in row:
+            row["duct_spin_rpm"] = rpm
+    top = merge(case.top, {"mission": {"command": commands}})
+    return Case(f"{case.key}_spin{abs(rpm):g}", f"{case.label}, duct {rpm:g} rpm",
+                case.base, dict(case.overrides), copy.deepcopy(case.controller), top)
+
+
+SPIN_CASES: tuple[Case, ...] = tuple(_with_spin(c, SPIN_STUDY_RPM) for c in CASES[:3])
+"""Cases (a)-(c) with the duct at -20 rpm instead of -60 (bench): where dry friction
+decides the order of the three on the propeller axis (see :func:`case_stats`)."""
+
 
 def build_scenario(case: Case, *, duration: float | None = None,
                    log_rate_hz: float = 200.0) -> Scenario:
@@ -203,6 +229,12 @@ def case_stats(s: dict[str, np.ndarray], settle_s: float = 2.0,
         "desired_max_deg": float(np.max(s["desired_axis_error_deg"][m])),
         "joint_max_deg": float(np.max(np.abs(joints))),
         "joint_rms_deg": float(np.sqrt(np.mean(joints**2))),
+        # The actuator errors split into their common mode (all three actuators
+        # behind together: the whole mechanism turned about the coaxial axis u, which
+        # moves the tilted duct axis out of the plane by about that angle times
+        # sin(tilt)) and the rest (the three apart: the platform's own tilt error).
+        "common_mean_deg": float(np.mean(joints.mean(axis=0))),
+        "differential_rms_deg": float(np.sqrt(np.mean((joints - joints.mean(axis=0))**2))),
         "current_max_a": float(max(np.max(np.abs(s[f"motor{i}_current_a"][m]))
                                    for i in (1, 2, 3))),
         "voltage_max_v": float(max(np.max(np.abs(s[f"motor{i}_voltage_v"][m]))
@@ -272,6 +304,10 @@ def _straight(trim: bool, torque_model: str, duration: float, speed: float,
     if current:
         data["clamped"] = True
         data["initial"] = {"depth_m": 5.0}
+        # The bench row asks what spin balances the torque at all: search the whole
+        # range (in a mission the feed-forward stops at ff_range_rpm, trim.py says why).
+        gains = data["controller"].setdefault("trim_gains", {})
+        gains["ff_range_rpm"] = gains.get("max_spin_rpm", 120.0)
         data.setdefault("environment", {})["current"] = {"velocity": [current, 0.0, 0.0]}
     data["output"] = {"log_rate_hz": 50.0, "rerun": False, "report": False}
     data["expect"] = []
@@ -335,6 +371,8 @@ _STAT_COLUMNS = (
     ("lag_max_deg", "max lag (deg)", "{:.3f}"),
     ("desired_max_deg", "max error vs the intended direction (deg)", "{:.3f}"),
     ("joint_max_deg", "max actuator error (deg)", "{:.3f}"),
+    ("common_mean_deg", "common-mode actuator error, mean (deg)", "{:+.3f}"),
+    ("differential_rms_deg", "differential actuator error, rms (deg)", "{:.3f}"),
     ("current_max_a", "peak current (A)", "{:.1f}"),
     ("voltage_max_v", "peak voltage (V)", "{:.1f}"),
     ("saturation_fraction", "saturated", "{:.3f}"),
@@ -519,6 +557,12 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
             r = run_case(case.on("bench"), duration=duration, settle_s=settle_s)
             var_results.append(r)
             say(f"{r.case.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
+    spin_results = []
+    if variants:
+        for case in SPIN_CASES:
+            r = run_case(case, duration=duration, settle_s=settle_s)
+            spin_results.append(r)
+            say(f"{r.case.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
     roll_rows = roll_experiment(duration=roll_duration) if roll else []
     for r in roll_rows:
         say(f"roll {r['torque_model']:8s} {r['hull']:18s} trim {r['trim']!s:5s}"
@@ -527,9 +571,10 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
     # CSV tables
     with (out / "cases.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
-        keys = sorted({k for r in [*main.values(), *var_results] for k in r.stats})
+        keys = sorted({k for r in [*main.values(), *var_results, *spin_results]
+                       for k in r.stats})
         w.writerow(["case", "hull", "label", *keys])
-        for r in [*main.values(), *var_results]:
+        for r in [*main.values(), *var_results, *spin_results]:
             w.writerow([r.case.key, r.case.base, r.case.label,
                         *[repr(r.stats.get(k, math.nan)) for k in keys]])
     with (out / "effort.csv").open("w", newline="") as fh:
@@ -572,6 +617,17 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
                   f"Baseline (c) band {ref:.3f} deg; half: {ref / 2:.3f} deg. Halved by: "
                   + (", ".join(v.case.key for v in var_results
                                if v.stats["band_deg"] <= ref / 2) or "none"), ""]
+    if spin_results:
+        b = {r.case.key[0]: r.stats["band_deg"] for r in spin_results}
+        order = " < ".join(k for k in sorted(b, key=b.get))
+        lines += [f"## Friction at a slower spin ({SPIN_STUDY_RPM:g} rpm, bench)", "",
+                  _table_md(spin_results), "",
+                  f"Band order: {order} (the paper's: a < c < b). At -60 rpm every"
+                  " actuator slides the same way all the time, so dry friction is a"
+                  " common-mode lag (compare the common-mode column of (b) with (a)):"
+                  " it turns the whole mechanism about the coaxial axis, and whether"
+                  " that adds to or takes from the differential error on the axis"
+                  " depends on their relative phase, i.e. on the spin rate.", ""]
     if roll_rows:
         lines += ["## Roll compensation experiment (1000 rpm straight ahead)", "",
                   "| torque model | hull | trim | mean roll (deg) | peak roll (deg) |"
@@ -591,5 +647,6 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
     return {
         "cases": {k: r.stats for k, r in main.items()},
         "variants": {r.case.key: r.stats for r in var_results},
+        "spin": {r.case.key: r.stats for r in spin_results},
         "roll": [{k: v for k, v in r.items() if k != "series"} for r in roll_rows],
     }

@@ -20,6 +20,7 @@ import pytest
 
 from auv_mj.paper_mission import (
     CASES,
+    SPIN_CASES,
     PAPER_BAND_DEG,
     build_scenario,
     run_case,
@@ -96,3 +97,21 @@ def test_full_report(tmp_path):
     roll = {(r["torque_model"], r["trim"], r["hull"]): r for r in out["roll"]}
     assert abs(roll[("b-series", True, "free")]["roll_mean_deg"]) < 0.1
     assert np.sign(roll[("b-series", False, "free")]["roll_mean_deg"]) == -1
+
+
+def test_at_a_slower_spin_friction_orders_the_propeller_axis_error():
+    """Figure 15's claim (ideal joints best, uncompensated friction worst) holds on the
+    propeller axis with the duct at -20 rpm: measured bands (6 s, window t >= 2 s)
+    ideal 0.226, compensated 0.235, uncompensated 0.269 deg. At the paper's -60 rpm the
+    three are within 0.013 deg of each other (README): the friction is a common-mode
+    lag there too (-0.13 deg without compensation, -0.04 with, -0.015 without
+    friction, both spins), whose effect on the axis adds to the differential error's
+    or takes from it depending on their phase."""
+    r = {c.key[0]: run_case(c, duration=6.0, settle_s=2.0).stats for c in SPIN_CASES}
+    bands = {k: v["band_deg"] for k, v in r.items()}
+    print("\nbands at -20 rpm:", {k: round(v, 4) for k, v in bands.items()})
+    assert bands["a"] < bands["c"] < bands["b"]
+    assert bands["b"] - bands["c"] > 0.02  # the compensation's gain, well above the a-c gap
+    cm = {k: v["common_mean_deg"] for k, v in r.items()}
+    # common mode: ref - actual, negative (the spin runs negative, so the actuators lag)
+    assert cm["b"] < cm["c"] < cm["a"] < 0.0
