@@ -29,6 +29,9 @@ MuJoCo and this module:
     comes from C_A, the nonlinear crossflow part from the strip drag;
   - **restoring**: buoyancy rho g V (mesh volume) at the centre of buoyancy; weight is
     MuJoCo's gravity on every body;
+  - **Froude-Krylov**: in a current that accelerates (``Current.amplitude``, or shear
+    with a vertical component), rho V times the water's acceleration at the centre of
+    buoyancy, with the ``current`` switch;
   - **screw**: Wageningen B-series thrust and torque (:class:`auv_mj.propeller.BSeriesScrew`,
     four quadrants) from the screw's absolute spin and the axial water speed at the
     screw, Va = (1 - w) u_a; thrust (1 - t) T along the duct axis at the screw disc and
@@ -437,6 +440,7 @@ class HydroHook:
         self._res = np.zeros(6)
         self._still = not self.switches.current or self.current == type(self.current)()
         self._buoyancy = c.rho * c.gravity * c.volume
+        self._displaced_mass = c.rho * c.volume  # kg, for the Froude-Krylov force
         self._terms: dict[str, object] = {}  # [native] behind the `terms` property
         self._native, self._native_model = None, m  # [native]
         self.use_native(native)
@@ -506,6 +510,7 @@ class HydroHook:
                 ("added_mass_coriolis", sw.added_mass_coriolis),
                 ("hull_viscous", sw.drag or sw.lift),
                 ("buoyancy", sw.restoring),
+                ("froude_krylov", not self._still),
             ) if on]
         if self.has_propulsor and (sw.propeller or sw.duct_torque or sw.duct_forces):
             keys += ["screw_thrust", "screw_torque"]
@@ -566,6 +571,7 @@ class HydroHook:
             # environment.Current
             "CUR_VEL": cur.velocity, "CUR_SHEAR": cur.shear,
             "CUR_AMP": cur.amplitude, "CUR_PERIOD": cur.period,
+            "DISPLACED_MASS": self._displaced_mass,
         }
         if not self.clamped:
             ii, jj = np.tril_indices(6)  # rows 0..5, columns 0..row, as hydro.c walks
@@ -654,6 +660,26 @@ class HydroHook:
             f_b = [fb0, fb1, fb2, r1 * fb2 - r2 * fb1, r2 * fb0 - r0 * fb2, r0 * fb1 - r1 * fb0]
             f = [a + b for a, b in zip(f, f_b)]
             terms["buoyancy"] = f_b
+        if not self._still:
+            # Froude-Krylov: the pressure gradient that accelerates the water pushes the
+            # displaced volume with it, rho V a_w at the centre of buoyancy, a_w the
+            # water's own acceleration dVc/dt + (Vc . grad) Vc: Current.rate along the
+            # water's (not the hull's) depth rate, -Vc_z. The force on a body in an
+            # accelerating uniform stream is (rho V + M_A) dU/dt (Newman, Marine
+            # Hydrodynamics, 1977, ch. 4; cited from memory); the M_A part is the
+            # added-mass term above. Fossen's relative-velocity model assumes a constant
+            # current and has no such term. With both, a neutrally buoyant body drifts
+            # with an accelerating current (tests/test_hydrodynamics.py).
+            depth = -float(d.xpos[self.hull][2])
+            a0, a1, a2 = self.current.rate(d.time, depth, -vc[2])
+            mv = self._displaced_mass
+            g0 = mv * (R0 * a0 + R3 * a1 + R6 * a2)
+            g1 = mv * (R1 * a0 + R4 * a1 + R7 * a2)
+            g2 = mv * (R2 * a0 + R5 * a1 + R8 * a2)
+            r0, r1, r2 = c.cob
+            f_fk = [g0, g1, g2, r1 * g2 - r2 * g1, r2 * g0 - r0 * g2, r0 * g1 - r1 * g0]
+            f = [a + b for a, b in zip(f, f_fk)]
+            terms["froude_krylov"] = f_fk
         # Free joint: linear dofs take world forces, angular dofs body torques.
         X, Y, Z, K, M, Nn = f
         qf = d.qfrc_passive

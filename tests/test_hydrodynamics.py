@@ -284,3 +284,34 @@ def test_plant_coefficients_are_derived_from_the_parameters(params):
     assert np.allclose(c.added_mass, c.added_mass.T)
     assert c.strip_x[0] == pytest.approx(-params.hull.length / 2)
     assert c.strip_x[-1] == pytest.approx(params.hull.length / 2)
+
+
+def test_accelerating_current_carries_the_hull_with_rho_v_plus_added_mass(hull_alone):
+    """Froude-Krylov plus added mass: in an ideal fluid a body in a uniform stream that
+    accelerates, U'(t), feels (rho V + M_A) U' (Newman 1977, ch. 4), so from rest
+    relative to the water its surge obeys (m + X) u' = (rho V + X) U', X = M_A[0, 0]:
+    u(t) - u(0) = k (U(t) - U(0)), k = (rho V + X) / (m + X). Without the
+    Froude-Krylov term k would be X / (m + X), about a tenth of it. Tolerance: 1e-4
+    of the change, RK4 at 1 ms on a smooth 4 s period (measured error ~1e-9)."""
+    current = Current(velocity=(0.5, 0.0, 0.0), amplitude=0.8, period=4.0)
+    h = hull_alone(env=Environment(switches=HydroSwitches.ideal_fluid(), current=current))
+    h.data.qvel[:3] = current.at(0.0, 0.0)
+    mujoco.mj_forward(h.model, h.data)
+    c = h.hook.coefficients
+    X = float(c.added_mass[0, 0])
+    m = float(h.model.body_mass[1])
+    k = (c.rho * c.volume + X) / (m + X)
+    u0 = current.at(0.0, 0.0)[0]
+    worst, swing = 0.0, 0.0
+    for _ in range(1500):  # 1.5 s: the current's velocity changes by up to 0.4 m/s
+        mujoco.mj_step(h.model, h.data)
+        depth = -float(h.data.xpos[1][2])
+        du_water = current.at(h.data.time, depth)[0] - u0
+        worst = max(worst, abs((h.data.qvel[0] - u0) - k * du_water))
+        swing = max(swing, abs(du_water))
+    print(f"\nk = {k:.4f} (without Froude-Krylov {X / (m + X):.4f}); worst error"
+          f" {worst:.2e} m/s over a {swing:.3f} m/s swing")
+    assert swing > 0.3
+    assert worst < 1e-4 * swing
+    assert abs(h.hook.terms["froude_krylov"][0]) > 0.0
+    assert np.allclose(h.data.qvel[1:6], 0.0, atol=1e-9)  # pure surge

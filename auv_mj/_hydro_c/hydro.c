@@ -274,6 +274,29 @@ static void hull(const mjModel* m, mjData* d, const double* P, const int* I,
       if (terms) terms[T_BUOYANCY + i] = fb[i];
     }
   }
+  if (!I[I_STILL]) {
+    /* Froude-Krylov (HydroHook._hull): rho V times the water's own acceleration,
+     * dVc/dt + (Vc . grad) Vc = Current.rate at the water's depth rate -Vc_z, at the
+     * centre of buoyancy. */
+    const double* vel = P + P_CUR_VEL;
+    const double* shear = P + P_CUR_SHEAR;
+    const double amp = P[P_CUR_AMP], w = 2.0 * AUV_PI / P[P_CUR_PERIOD];
+    const double t = d->time, depth = -d->xpos[3 * I[I_HULL] + 2];
+    const double k = 1.0 + amp * sin(w * t), dk = amp * w * cos(w * t);
+    const double vcz = (vel[2] + shear[2] * depth) * (1.0 + amp * sin(2.0 * AUV_PI * t / P[P_CUR_PERIOD]));
+    double a[3];
+    for (int i = 0; i < 3; i++) a[i] = (vel[i] + shear[i] * depth) * dk - shear[i] * vcz * k;
+    const double mv = P[P_DISPLACED_MASS];
+    const double g0 = mv * (R0 * a[0] + R3 * a[1] + R6 * a[2]);
+    const double g1 = mv * (R1 * a[0] + R4 * a[1] + R7 * a[2]);
+    const double g2 = mv * (R2 * a[0] + R5 * a[1] + R8 * a[2]);
+    const double r0 = P[P_COB], r1 = P[P_COB + 1], r2 = P[P_COB + 2];
+    const double fk[6] = {g0, g1, g2, r1 * g2 - r2 * g1, r2 * g0 - r0 * g2, r0 * g1 - r1 * g0};
+    for (int i = 0; i < 6; i++) {
+      f[i] += fk[i];
+      if (terms) terms[T_FROUDE_KRYLOV + i] = fk[i];
+    }
+  }
   /* Free joint: linear dofs take world forces, angular dofs body torques. */
   double* qf = d->qfrc_passive;
   qf[0] += R0 * f[0] + R1 * f[1] + R2 * f[2];

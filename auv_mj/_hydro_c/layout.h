@@ -14,7 +14,7 @@
 #ifndef AUV_HYDRO_LAYOUT_H
 #define AUV_HYDRO_LAYOUT_H
 
-#define AUV_HYDRO_LAYOUT_VERSION 1
+#define AUV_HYDRO_LAYOUT_VERSION 2
 
 #define AUV_PRM_LAYOUT(X) \
   X(RHO, 1) \
@@ -60,7 +60,8 @@
   X(CUR_VEL, 3) \
   X(CUR_SHEAR, 3) \
   X(CUR_AMP, 1) \
-  X(CUR_PERIOD, 1)
+  X(CUR_PERIOD, 1) \
+  X(DISPLACED_MASS, 1)
 
 #define AUV_IPRM_LAYOUT(X) \
   X(NPRM, 1) \
@@ -95,6 +96,7 @@
   X(ADDED_MASS_CORIOLIS, 6) \
   X(HULL_VISCOUS, 6) \
   X(BUOYANCY, 6) \
+  X(FROUDE_KRYLOV, 6) \
   X(SCREW_THRUST, 1) \
   X(SCREW_TORQUE, 1) \
   X(DUCT_TORQUE, 1) \
