@@ -433,11 +433,9 @@ class HydroHook:
         if not self.clamped:
             k, i, j = _hull_block_csr(m, 0)
             self._M_slots, self._M_flat = k, i * 6 + j
-        self._A = np.zeros((6, 6))
         self._MA11, self._MA12 = c.added_mass[:3, :3].copy(), c.added_mass[:3, 3:].copy()
         self._MA22 = c.added_mass[3:, 3:].copy()
         self._MA_lin = c.added_mass[:, :3].copy()
-        self._res = np.zeros(6)
         self._still = not self.switches.current or self.current == type(self.current)()
         self._buoyancy = c.rho * c.gravity * c.volume
         self._displaced_mass = c.rho * c.volume  # kg, for the Froude-Krylov force
@@ -608,13 +606,19 @@ class HydroHook:
         if self._native is not None:  # [native] the compiled implementation
             self._native(m, d)
             return
+        # Re-entrant: every scratch array and the terms dict belong to this call (a
+        # multi-threaded rollout may call one hook for several MjData at once; the
+        # dispatcher's Python calls interleave between bytecodes). The dict is
+        # published at the end, one reference assignment.
+        terms: dict[str, object] = {}
         vc, dvc = self.current_at(d)
         if not self.clamped:
-            self._hull(m, d, vc, dvc)
-        self._propulsion(m, d, vc)
+            self._hull(m, d, vc, dvc, terms)
+        self._propulsion(m, d, vc, terms)
+        self._terms = terms
 
-    def _hull(self, m, d, vc, dvc) -> None:
-        c, sw, terms = self.coefficients, self.switches, self.terms
+    def _hull(self, m, d, vc, dvc, terms: dict) -> None:
+        c, sw = self.coefficients, self.switches
         Rm = d.xmat[self.hull].reshape(3, 3)
         R0, R1, R2, R3, R4, R5, R6, R7, R8 = d.xmat[self.hull].tolist()
         x, y, z, p, q, r = d.qvel[0:6].tolist()
@@ -629,7 +633,7 @@ class HydroHook:
         f = [0.0] * 6
         if sw.added_mass:
             # M += T^T M_A T, T = blkdiag(R^T, I) (mujoco-notes.md 3c).
-            A = self._A
+            A = np.zeros((6, 6))
             A[:3, :3] = Rm @ self._MA11 @ Rm.T
             A[:3, 3:] = Rm @ self._MA12
             A[3:, :3] = A[:3, 3:].T
@@ -690,13 +694,13 @@ class HydroHook:
         qf[4] += M
         qf[5] += Nn
 
-    def _propulsion(self, m, d, vc) -> None:
-        c, sw, terms = self.coefficients, self.switches, self.terms
+    def _propulsion(self, m, d, vc, terms: dict) -> None:
+        c, sw = self.coefficients, self.switches
         if not self.has_propulsor or not (sw.propeller or sw.duct_torque or sw.duct_forces):
             return
         xm = d.xmat[self.duct]
         n0, n1, n2 = float(xm[2]), float(xm[5]), float(xm[8])  # duct axis n (world)
-        res = self._res
+        res = np.zeros(6)
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self.screw_site, res, 0)
         _, _, _, a0, a1, a2 = res.tolist()
         w0, w1, w2 = d.cvel[self.screw][0:3].tolist()

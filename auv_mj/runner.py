@@ -884,8 +884,7 @@ class _Sampler:
         else:
             theta_ref = loop.theta_ref
         axis = sim.thrust_axis_world()
-        w_rel = d.cvel[self.platform][:3] - R @ w_body  # platform relative to the hull
-        duct_rate = float(w_rel @ axis) / _RPM
+        duct_rate = loop.duct_rate() / _RPM
         trim = loop.trim_out
         theta = sim.wrist_angles
         rates = sim.wrist_rates
@@ -971,7 +970,6 @@ class _Loop:
             self.trim = TrimController(self.coefficients, TrimGains(**ctl.trim_gains),
                                        self.period)
             self._max_lead = math.radians(self.trim.gains.max_lead_deg)
-        self.spin_lead_ticks = 0  # control periods in which the spin lead was bounded
         self.duct_model = DuctTorqueModel(self.coefficients)
         sw = sim.environment.switches if sim.environment is not None else None
         self._duct_torque_on = bool(sw and sw.duct_torque and sw.propeller)
@@ -1139,7 +1137,7 @@ class _Loop:
             # Steering first: while a wrist motor is near its current limit, or the
             # last set-points asked the joints for more than they can do (at the cone's
             # edge one joint races at three times the spin rate), the trim slows its
-            # spin down (TrimGains.yield_current).
+            # spin down (TrimGains.yield_to_steering).
             tg = self.trim.gains
             busy = tg.yield_to_steering and (
                 self.drive.current_fraction() > tg.yield_current
@@ -1149,7 +1147,7 @@ class _Loop:
                 # still pushing the way the servos cannot follow: restart the trim's
                 # filter from the duct's own spin (its share of it)
                 self.trim_out = self.trim.track(
-                    self._duct_rate() - self.cmd["duct_spin_rpm"] * _RPM)
+                    self.duct_rate() - self.cmd["duct_spin_rpm"] * _RPM)
             self.trim_rate = self.trim_out.spin_rate
             self.trim_accel = self.trim_out.spin_accel
         sp = self.planner.plan(t, self._command(t))
@@ -1181,10 +1179,9 @@ class _Loop:
         excess = e - math.copysign(bound, e)
         self.trim_angle -= excess
         self.spin -= excess
-        self.spin_lead_ticks += 1
         return math.copysign(1.0, e)
 
-    def _duct_rate(self) -> float:
+    def duct_rate(self) -> float:
         """The duct's measured spin rate relative to the hull about its axis (rad/s)."""
         sim, d = self.sim, self.sim.data
         w_rel = d.cvel[sim.body_ids[N.WRIST_PLATFORM]][:3] - d.cvel[sim.body_ids[N.HULL]][:3]

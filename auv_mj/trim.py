@@ -67,8 +67,8 @@ hull by a few degrees for tens of seconds and the duct can produce only about +/
 N m within its range; stiffer roll-angle gains (10 and 8 were the first choice)
 spin the duct at 50 rpm rms through every turn without holding the roll, load the
 servos that steer, and made the survey worse than with no trim at all
-(``benchmarks/survey_comparison.py``: still-water survey roll rms 2.6 against 1.3 deg,
-servo energy 4.5 against 1.5 kJ; with the trim off 1.8 deg and 0.3 kJ).
+(``benchmarks/survey_comparison.py``: still-water survey roll rms 2.6 against 1.4 deg
+now, servo energy 4.5 against 1.6 kJ; with the trim off 1.8 deg and 0.3 kJ).
 """
 
 from __future__ import annotations
@@ -381,7 +381,7 @@ class TrimController:
         with the duct's measured spin rate (the trim's share, rad/s): the output filter
         restarts from it, its acceleration from zero, and this period's integration of
         the roll integral is undone (back-calculation, Astrom and Hagglund,
-        *Advanced PID Control*, 2006, sec. 3.5).
+        *Advanced PID Control*, ISA 2006).
         """
         self.integral = self._integral_before
         self.spin_rate = float(rate)

@@ -177,3 +177,23 @@ def test_the_acceptance_radius_from_the_file_decides_when_the_mission_ends(tmp_p
     assert main(["run", str(path), "--out", str(out)]) == 0
     stop = json.loads((out / "summary.json").read_text())["stopped_at_s"]
     assert stop is not None and 1.0 < stop < 1.6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["survey_still", "survey_cross_current", "depth_step",
+                                  "tight_turn"])
+def test_bundled_guided_scenario_meets_its_expectations_over_the_full_run(name, tmp_path):
+    """The regression check of issue 6: each bundled guided scenario, run for its whole
+    duration (1-2 min each), meets the expectations written in its file (the default
+    suite runs them for 0.3 s only). A survey must also complete."""
+    from auv_mj import paths
+    from auv_mj.runner import run_scenario
+
+    s = load_scenario(paths.scenarios_dir() / f"{name}.toml", rerun=False, report=False)
+    result = run_scenario(s, tmp_path / name)
+    for e in result.summary["expectations"]:
+        print(f"\n{name}: {e['metric']} = {e['value']} (min {e['min']}, max {e['max']})",
+              end="")
+    assert result.passed, result.failed_expectations
+    if s.guided.type == "lawnmower":
+        assert result.summary["guidance_metrics"]["time_to_complete_s"] is not None

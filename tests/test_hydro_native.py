@@ -403,3 +403,50 @@ def test_native_call_is_cheap():
                 h(m, d)
             best = min(best, (time.perf_counter() - t) / 500)
     assert best < 40e-6, best  # the Python hook takes ~150 us
+
+
+def test_python_hook_is_reentrant_across_threads():
+    """A multi-threaded rollout may call one hook for several MjData at once. The Python
+    path keeps no per-call state on the hook (scratch arrays and the terms dict are the
+    call's own), so calls on two datas from two threads, forced to interleave every
+    microsecond, give each data exactly what a call on its own gives."""
+    import sys
+    import threading
+
+    pair = Pair("free").use(HydroSwitches(), CURRENTS["shear_wave"])
+    hook, m = pair.py, pair.model
+    rng = np.random.default_rng(7)
+    datas, expected = [], []
+    for _ in range(2):
+        _set_state(pair, rng, "random")
+        d = copy.copy(pair.data)  # MjData copies: independent state
+        mujoco.mj_forward(m, d)
+        M0 = d.M.copy()
+        d.qfrc_passive[:] = 0.0
+        hook(m, d)
+        expected.append((d.qfrc_passive.copy(), d.M.copy()))
+        d.M[:] = M0
+        datas.append((d, M0))
+    bad = []
+
+    def worker(i):
+        d, M0 = datas[i]
+        for _ in range(300):
+            d.qfrc_passive[:] = 0.0
+            d.M[:] = M0
+            hook(m, d)
+            if not (np.array_equal(d.qfrc_passive, expected[i][0])
+                    and np.array_equal(d.M, expected[i][1])):
+                bad.append(i)
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=worker, args=(i,)) for i in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert bad == []
