@@ -103,6 +103,7 @@ __all__ = [
     "GuidedChannels",
     "StepResponse",
     "step_response",
+    "step_metrics",
     "energy",
     "rms",
     "MissionLog",
@@ -1426,6 +1427,40 @@ def step_response(t, y, *, t_step: float, y0: float, y1: float,
         settle = float(t[outside[-1] + 1])
     return StepResponse(rise_time=rise, overshoot=over, settling_time=settle,
                         final_error=float(y1 - y[-1]), peak=float(y0 + peak_f * h))
+
+
+def step_metrics(t, reference, y, *, min_step: float) -> dict[str, float]:
+    """The worst figures over the steps of a piecewise-constant reference.
+
+    A step is a sample where ``reference`` jumps by more than ``min_step``; its
+    response (:func:`step_response`) runs until the next step or the end of the
+    record. Angles must be unwrapped by the caller.
+
+    Returns:
+        ``rise_max_s``, ``overshoot_max_pct``, ``settling_max_s`` and ``count``; the
+        first three are nan when there is no step, or when a step never reaches 90 %
+        (rise) or never settles (settling) within its window, so that a bound on them
+        fails instead of passing on the steps that did.
+    """
+    t = np.asarray(t, dtype=float)
+    ref = np.asarray(reference, dtype=float)
+    y = np.asarray(y, dtype=float)
+    jumps = np.flatnonzero(np.abs(np.diff(ref)) > min_step) + 1
+    out = {"rise_max_s": math.nan, "overshoot_max_pct": math.nan,
+           "settling_max_s": math.nan, "count": float(len(jumps))}
+    if len(jumps) == 0:
+        return out
+    ends = list(jumps[1:]) + [len(t)]
+    figs = [step_response(t[i:e], y[i:e], t_step=float(t[i]), y0=float(ref[i - 1]),
+                          y1=float(ref[i])) for i, e in zip(jumps, ends)]
+    out["rise_max_s"] = max(f.rise_time for f in figs)  # nan if any is nan
+    out["overshoot_max_pct"] = max(f.overshoot for f in figs)
+    out["settling_max_s"] = max(f.settling_time for f in figs)
+    if any(math.isnan(f.rise_time) for f in figs):
+        out["rise_max_s"] = math.nan
+    if any(math.isnan(f.settling_time) for f in figs):
+        out["settling_max_s"] = math.nan
+    return out
 
 
 def energy(t, power, *, regenerative: bool = False) -> float:

@@ -560,6 +560,12 @@ GUIDANCE_METRICS: dict[str, str] = {
     "cross_track_rms_m": "rms distance from the path, every guidance period with a path"
                          " (m; station keeping: the distance from the point)",
     "cross_track_max_m": "largest of that distance (m)",
+    "step_rise_max_s": "largest 10-90 % rise time over the mission's steps (s;"
+                       " depth_steps and heading_steps; none if a step never gets to"
+                       " 90 %)",
+    "step_overshoot_max_pct": "largest overshoot over the mission's steps (% of the step)",
+    "step_settling_max_s": "longest settling time into 5 % of the step (s; none if a"
+                           " step never settles before the next)",
     "line_cross_track_rms_m": "rms cross-track error on the survey lines only, turns left"
                               " out (m)",
     "line_cross_track_max_m": "largest cross-track error on the survey lines (m)",
@@ -624,12 +630,36 @@ def build_guidance(sim: Simulator, scenario: Scenario) -> gd.GuidedChannels:
     return gd.GuidedChannels(guidance, 1.0 / scenario.guidance.rate_hz)
 
 
+STEP_CHANNELS = {"depth_steps": "depth", "heading_steps": "heading"}
+"""The guided mission types whose summary gets step-response figures, and the channel."""
+
+
 def guidance_metrics(log: gd.MissionLog, series: dict[str, np.ndarray],
-                     after_s: float = 0.0) -> dict[str, float]:
-    """Every :data:`GUIDANCE_METRICS` entry over the samples with ``t >= after_s``."""
+                     after_s: float = 0.0, steps: str | None = None) -> dict[str, float]:
+    """Every :data:`GUIDANCE_METRICS` entry over the samples with ``t >= after_s``.
+
+    ``steps`` (``"depth"`` or ``"heading"``, :data:`STEP_CHANNELS`): also the worst
+    step response of that channel (:func:`auv_mj.guidance.step_metrics` on the guidance
+    log; steps above 0.1 m or 1 deg); otherwise those entries are nan.
+    """
     out = dict.fromkeys(GUIDANCE_METRICS, math.nan)
     with np.errstate(all="ignore"):
         out.update({k: v for k, v in log.summary(after_s).items() if k in out})
+        if steps is not None:
+            a = log.arrays()
+            w = a["t"] >= after_s - 1e-12
+            if steps == "depth":
+                ref, y, min_step = a["depth_d"][w], a["depth"][w], 0.1
+            else:
+                ref = np.degrees(np.unwrap(a["heading_d"][w]))
+                y = np.degrees(np.unwrap(a["heading"][w]))
+                y += 360.0 * np.round((ref[:1] - y[:1]) / 360.0) if len(y) else 0.0
+                min_step = 1.0
+            if len(ref) > 1:
+                st = gd.step_metrics(a["t"][w], ref, y, min_step=min_step)
+                out["step_rise_max_s"] = st["rise_max_s"]
+                out["step_overshoot_max_pct"] = st["overshoot_max_pct"]
+                out["step_settling_max_s"] = st["settling_max_s"]
         k = series["t_s"] >= after_s - 1e-12
         t = series["t_s"][k]
         if "screw_motor_torque_nm" in series and "screw_speed_rad_s" in series:
@@ -1432,12 +1462,14 @@ def run_scenario(
             write_report(tmp / "report.png", series,
                          title=f"{scenario.name}: {scenario.description}")
         metrics = compute_metrics(series)
-        guided = {}
+        guided, steps = {}, None
         if result.mission_log is not None:
-            guided = guidance_metrics(result.mission_log, series)
+            steps = STEP_CHANNELS.get(scenario.guided.type)
+            guided = guidance_metrics(result.mission_log, series, steps=steps)
 
         def guided_window(after_s: float) -> dict[str, float]:
-            return guidance_metrics(result.mission_log, series, after_s) if after_s else guided
+            return (guidance_metrics(result.mission_log, series, after_s, steps=steps)
+                    if after_s else guided)
 
         expectations = []
         for e in scenario.expect:

@@ -331,6 +331,26 @@ def test_step_response_figures():
     assert sr.final_error == pytest.approx(0.0, abs=1e-3)
 
 
+def test_step_metrics_take_the_worst_step_and_fail_an_unfinished_one():
+    """Two first-order steps, time constants 1 s and 2 s (10-90 % rise 2.197 tau,
+    5 % settling 2.996 tau, no overshoot), then one that cannot finish."""
+    t = np.arange(0.0, 60.0, 0.01)
+    ref = np.where(t < 10, 0.0, np.where(t < 30, 2.0, -1.0))
+    y = np.zeros_like(t)
+    a, b = (t >= 10) & (t < 30), t >= 30
+    y[a] = 2.0 * (1 - np.exp(-(t[a] - 10.0) / 1.0))
+    y[b] = y[a][-1] + (-1.0 - y[a][-1]) * (1 - np.exp(-(t[b] - 30.0) / 2.0))
+    st = G.step_metrics(t, ref, y, min_step=0.1)
+    assert st["count"] == 2
+    assert st["rise_max_s"] == pytest.approx(2.197 * 2.0, abs=0.02)
+    assert st["settling_max_s"] == pytest.approx(2.996 * 2.0, abs=0.02)
+    assert st["overshoot_max_pct"] == pytest.approx(0.0, abs=1e-9)
+    short = t < 31.0  # the second step has 1 s of its 6 s: neither rise nor settling
+    st = G.step_metrics(t[short], ref[short], y[short], min_step=0.1)
+    assert math.isnan(st["rise_max_s"]) and math.isnan(st["settling_max_s"])
+    assert math.isnan(G.step_metrics(t, np.zeros_like(t), y, min_step=0.1)["rise_max_s"])
+
+
 def test_energy():
     t = np.array([0.0, 1.0, 2.0, 3.0])
     assert G.energy(t, [10.0, 10.0, 10.0, 10.0]) == pytest.approx(30.0)

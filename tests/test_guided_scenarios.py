@@ -195,5 +195,13 @@ def test_bundled_guided_scenario_meets_its_expectations_over_the_full_run(name, 
         print(f"\n{name}: {e['metric']} = {e['value']} (min {e['min']}, max {e['max']})",
               end="")
     assert result.passed, result.failed_expectations
+    g = result.summary["guidance_metrics"]
     if s.guided.type == "lawnmower":
-        assert result.summary["guidance_metrics"]["time_to_complete_s"] is not None
+        assert g["time_to_complete_s"] is not None
+    else:  # step missions: every step reached and settled (measured, README)
+        rise, over = g["step_rise_max_s"], g["step_overshoot_max_pct"]
+        print(f"\n{name}: worst step rise {rise:.2f} s, overshoot {over:.2f} %,"
+              f" settling {g['step_settling_max_s']:.2f} s")
+        # depth_step: 16.7 s and 1.0 %; tight_turn: 5.0 s and 0.1 %
+        assert rise < {"depth_step": 20.0, "tight_turn": 6.5}[name]
+        assert over < 5.0 and g["step_settling_max_s"] is not None
