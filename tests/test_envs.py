@@ -456,3 +456,21 @@ def test_gym_render_rgb_array():
         pytest.skip(f"no OpenGL rendering here: {exc}")
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.any()
     env.close()
+
+
+def test_the_chase_camera_frames_the_lit_vehicle():
+    """The model carries its own lights and a hull-tracking camera, so a dm_control
+    render shows the vehicle: measured 4 % of a 96 x 128 frame brighter than 60/255
+    (the hull), against a black frame before the model had them."""
+    env = envs.load("hold_attitude", task_kwargs={"random": 0})
+    try:
+        env.reset()
+        try:
+            img = env.physics.render(96, 128, camera_id="chase")
+        except Exception as exc:  # no OpenGL backend on this machine
+            pytest.skip(f"no OpenGL rendering here: {exc}")
+        lit = float((img.max(axis=2) > 60).mean())
+        print(f"\nchase camera: {lit:.3f} of the frame lit")
+        assert 0.01 < lit < 0.5
+    finally:
+        env.close()

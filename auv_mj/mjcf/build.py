@@ -148,6 +148,16 @@ def build_spec(
 
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
+    # Lighting and a chase camera live in the vehicle model, not only in scene.xml, so
+    # that everything compiled from this spec (the Simulator, the dm_control physics)
+    # renders lit and framed: with MuJoCo's default headlight alone an environment
+    # image of the vehicle at 5 m depth was nearly black (mean 2.8 of 255).
+    spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
+    spec.visual.headlight.diffuse = [0.6, 0.6, 0.6]
+    spec.visual.headlight.specular = [0.0, 0.0, 0.0]
+    spec.worldbody.add_light(name=N.SUN, pos=[0.0, 0.0, 5.0], dir=[0.0, 0.0, -1.0],
+                             type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                             diffuse=[0.5, 0.55, 0.6])
 
     # Visual geoms only: no contacts inside the wrist, and no geom mass (every body's
     # inertia is explicit, from geometry.py).
@@ -178,6 +188,12 @@ def build_spec(
     hull.add_site(name=N.IMU, pos=[0.0, 0.0, 0.0], size=[0.01, 0, 0], group=4)
     q_w = _quat(R_BODY_WRIST)
     hull.add_site(name=N.WRIST_CENTRE, pos=geo.centre, quat=q_w, size=[0.01, 0, 0], group=4)
+    # Behind, to port and above the hull, looking at it; "trackcom" keeps that offset
+    # from the hull's centre of mass with a fixed world orientation (no roll with it).
+    chase = hull.add_camera(name=N.CHASE_CAMERA, mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+                            pos=[-3.0, -2.5, 0.8])
+    chase.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    chase.alt.xyaxes = [0.64, -0.77, 0.0, 0.2, 0.17, 0.96]
     if hull_only:
         model = spec.compile()
         spec.add_key(name=N.HOME, qpos=model.qpos0.copy())

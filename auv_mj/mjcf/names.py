@@ -53,5 +53,9 @@ IMU = "imu"  # hull origin
 # Keyframes
 HOME = "home"
 
+# Viewing: a camera that follows the hull (dm_control renders, offscreen images)
+CHASE_CAMERA = "chase"
+SUN = "sun"
+
 # Default classes
 CLASS_VISUAL = "visual"

@@ -8,6 +8,7 @@
 
   <visual>
     <global offwidth="1280" offheight="720"/>
+    <headlight ambient="0.3 0.3 0.3" diffuse="0.6 0.6 0.6" specular="0 0 0"/>
   </visual>
 
   <default>
@@ -35,6 +36,7 @@
   </asset>
 
   <worldbody>
+    <light name="sun" pos="0 0 5" diffuse="0.5 0.55 0.6" type="directional"/>
     <body name="hull" pos="0 0 -5" simple="false">
       <inertial pos="-0.00451762 -1.06233e-05 -0.0205995" quat="0.5 0.5 0.5 0.5" mass="126.034" diaginertia="36.1297 36.1297 1.32492"/>
       <joint name="hull_free" type="free"/>
@@ -42,6 +44,7 @@
       <site name="cob" size="0.01" pos="-0.0323391 0 0" group="4"/>
       <site name="imu" size="0.01" group="4"/>
       <site name="wrist_centre" size="0.01" pos="-1 0 0" quat="0.707107 0 0.707107 0" group="4"/>
+      <camera name="chase" quat="0.719636 0.549294 -0.257704 -0.337621" pos="-3 -2.5 0.8" mode="trackcom"/>
       <body name="wrist_proximal_1" pos="-1 0 0" quat="0.707107 0 0.707107 0">
         <inertial pos="0 0.0109242 0.0670202" quat="0.450911 0.544683 -0.544683 0.450911" mass="0.3" diaginertia="0.00014667 0.000145489 4.60425e-05"/>
         <joint name="wrist_act_1" solreffriction="0.002" solimpfriction="0.999 0.9999" frictionloss="0.3"/>
