@@ -1604,7 +1604,7 @@ class SimProbe:
 
     def measure(self) -> Measurement:
         """The state now, from ``qpos`` and ``qvel`` (hull frame = free joint's)."""
-        sim, d = self.sim, self.sim.data
+        d = self.sim.data
         R = _quat_matrix(d.qpos[self.qadr + 3: self.qadr + 7])
         pos = d.qpos[self.qadr: self.qadr + 3]
         v = np.array(d.qvel[self.dadr: self.dadr + 3])  # world linear velocity

@@ -378,7 +378,6 @@ class WristPlanner:
             (R_limited, theta, tilt_limited, dexterity_limited, kappa, branch_reset);
             kappa is nan without the guard.
         """
-        wr = self.wrist
         R1, tilt_lim = self._soft_saturate(R)
         try:
             theta, reset, kappa = self._ik(R1, prev, guard)
