@@ -63,7 +63,7 @@ from auv_mj.bench import JointPD
 from auv_mj.environment import Environment
 from auv_mj.hydrodynamics import PlantCoefficients, duct_fin_torque, ring_wing_force
 from auv_mj.mjcf import names as N
-from auv_mj.mjcf.servo import motor_currents
+from auv_mj.mjcf.servo import current_slots, motor_currents
 from auv_mj.planner import (
     AxisPlaneError,
     Setpoint,
@@ -104,6 +104,7 @@ FILES = ("scenario.resolved.toml", "timeseries.csv", "summary.json")
 """Files every run folder has; ``recording.rrd`` and ``report.png`` unless turned off."""
 
 _RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
+_WRIST_BODY = wk.R_BODY_WRIST.T  # hull^T platform @ this = the platform in the hull frame
 
 
 # --------------------------------------------------------------------------------------
@@ -278,6 +279,8 @@ class WristDrive:
         self.load_feedforward = bool(opts.pop("load_feedforward"))
         s = sim.params.servo
         self._vs = s.supply_voltage
+        self._i_max = s.current_limit
+        self._act_adr: list[int] | None = None  # current_fraction's slots in data.act
         self._gear = s.gear_ratio
         self._servo = None
         self._pd = None
@@ -344,9 +347,10 @@ class WristDrive:
         the ideal drive, whose PD has no current)."""
         if self._servo is None:
             return 0.0
-        sim = self.sim
-        amps = motor_currents(sim.model, sim.data, sim.wrist_motor_ids)
-        return float(np.abs(amps).max()) / sim.params.servo.current_limit
+        if self._act_adr is None:
+            self._act_adr = current_slots(self.sim.model, self.sim.wrist_motor_ids).tolist()
+        act = self.sim.data.act
+        return max(abs(float(act[a])) for a in self._act_adr) / self._i_max
 
     def signals(self) -> dict[str, float]:
         """Drive signals for the time series (name with unit -> value)."""
@@ -1000,6 +1004,8 @@ class _Loop:
             self.trim = TrimController(self.coefficients, TrimGains(**ctl.trim_gains),
                                        self.period)
             self._max_lead = math.radians(self.trim.gains.max_lead_deg)
+        self._hull_id = sim.body_ids[N.HULL]
+        self._platform_id = sim.body_ids[N.WRIST_PLATFORM]
         self.duct_model = DuctTorqueModel(self.coefficients)
         sw = sim.environment.switches if sim.environment is not None else None
         self._duct_torque_on = bool(sw and sw.duct_torque and sw.propeller)
@@ -1201,7 +1207,9 @@ class _Loop:
         """
         if self.planner.spin_mode != "axis":
             return 0.0
-        measured = wk.thrust_angles(self.sim.platform_rotation())[2]
+        xmat = self.sim.data.xmat
+        R_b = xmat[self._hull_id].reshape(3, 3).T @ xmat[self._platform_id].reshape(3, 3)
+        measured = wk.thrust_angles_body(R_b @ _WRIST_BODY)[2]
         e = math.remainder(self.spin - measured, 2.0 * math.pi)
         bound = self._max_lead
         if abs(e) <= bound:
@@ -1213,9 +1221,9 @@ class _Loop:
 
     def duct_rate(self) -> float:
         """The duct's measured spin rate relative to the hull about its axis (rad/s)."""
-        sim, d = self.sim, self.sim.data
-        w_rel = d.cvel[sim.body_ids[N.WRIST_PLATFORM]][:3] - d.cvel[sim.body_ids[N.HULL]][:3]
-        return float(w_rel @ sim.thrust_axis_world())
+        d = self.sim.data
+        w_rel = d.cvel[self._platform_id][:3] - d.cvel[self._hull_id][:3]
+        return float(w_rel @ d.xmat[self._platform_id].reshape(3, 3)[:, 2])
 
     @property
     def theta_ref(self) -> np.ndarray:

@@ -121,6 +121,7 @@ __all__ = [
     "precess",
     "spin_about_axis",
     "thrust_angles",
+    "thrust_angles_body",
     "tilt",
     "tilt_torsion",
 ]
@@ -248,12 +249,22 @@ def thrust_angles(R) -> tuple[float, float, float]:
         |delta_d| < pi/2, which is the unique inverse. The decomposition is
         degenerate only when the thrust is along hull +/-z (|delta_d| = pi/2).
     """
-    R_b = R_BODY_WRIST @ _as_rotation(R) @ R_BODY_WRIST.T
-    dx, dy, dz = R_b[0, 0], R_b[1, 0], R_b[2, 0]
+    return thrust_angles_body(R_BODY_WRIST @ _as_rotation(R) @ R_BODY_WRIST.T)
+
+
+def thrust_angles_body(R_b) -> tuple[float, float, float]:
+    """:func:`thrust_angles` of the platform orientation written in the hull frame,
+    ``R_b = R_BODY_WRIST @ R @ R_BODY_WRIST.T`` (= hull^T platform R_BODY_WRIST^T from
+    world orientations), in scalar arithmetic: the runner calls it every control
+    period.
+    """
+    (dx, b0, _), (dy, b1, _), (dz, b2, _) = R_b.tolist()
     delta_r = math.atan2(dy, dx)
     delta_d = math.atan2(dz, math.hypot(dx, dy))
-    M = rot_y(delta_d) @ rot_z(-delta_r) @ R_b  # = rot_x(spin)
-    spin = math.atan2(M[2, 1], M[1, 1])
+    # rot_x(spin) = rot_y(delta_d) rot_z(-delta_r) R_b; its second column gives spin.
+    c, s = math.cos(delta_r), math.sin(delta_r)
+    v0, v1 = c * b0 + s * b1, -s * b0 + c * b1
+    spin = math.atan2(-math.sin(delta_d) * v0 + math.cos(delta_d) * b2, v1)
     return delta_r, delta_d, spin
 
 

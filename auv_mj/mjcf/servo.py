@@ -167,6 +167,10 @@ def motor_currents(
     The current is the actuator's last activation (its only one here: no LuGre or
     thermal states).
     """
+    return data.act[current_slots(model, actuator_ids)].copy()
+
+
+def current_slots(model: mujoco.MjModel, actuator_ids) -> np.ndarray:
+    """The indices in ``data.act`` of those actuators' armature currents."""
     ids = np.asarray(actuator_ids)
-    adr = model.actuator_actadr[ids] + model.actuator_actnum[ids] - 1
-    return data.act[adr].copy()
+    return model.actuator_actadr[ids] + model.actuator_actnum[ids] - 1
