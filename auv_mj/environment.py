@@ -90,6 +90,12 @@ class Current:
         k = 1.0 + self.amplitude * math.sin(2.0 * math.pi * t / self.period)
         return tuple((v + s * depth) * k for v, s in zip(self.velocity, self.shear))
 
+    def depth_gradient(self, t: float) -> tuple[float, float, float]:
+        """d v_c / d depth at time ``t`` (1/s, world frame): the shear with the time
+        variation, the same at every depth."""
+        k = 1.0 + self.amplitude * math.sin(2.0 * math.pi * t / self.period)
+        return tuple(s * k for s in self.shear)
+
     def rate(self, t: float, depth: float, depth_rate: float) -> tuple[float, float, float]:
         """Time derivative of the water velocity seen by a point moving at
         ``depth_rate`` (m/s, positive downward), in m/s^2, world frame."""

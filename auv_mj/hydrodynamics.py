@@ -29,6 +29,10 @@ MuJoCo and this module:
     comes from C_A, the nonlinear crossflow part from the strip drag;
   - **restoring**: buoyancy rho g V (mesh volume) at the centre of buoyancy; weight is
     MuJoCo's gravity on every body;
+  - **currents**: everything above uses the water velocity at the hull origin, except
+    that with a current sheared with depth each crossflow strip adds the shear at its
+    own depth along the (pitched) hull, and the screw and duct use the water at the
+    screw's depth;
   - **Froude-Krylov**: in a current that accelerates (``Current.amplitude``, or shear
     with a vertical component), rho V times the water's acceleration at the centre of
     buoyancy, with the ``current`` switch;
@@ -234,14 +238,20 @@ class PlantCoefficients:
 # --------------------------------------------------------------------------------------
 # Pure force functions
 # --------------------------------------------------------------------------------------
-def hull_wrench(c: PlantCoefficients, nu_r, *, drag: bool = True, lift: bool = True) -> list:
+def hull_wrench(c: PlantCoefficients, nu_r, *, drag: bool = True, lift: bool = True,
+                shear: tuple[float, float] = (0.0, 0.0)) -> list:
     """Viscous wrench on the hull (drag and lift), body frame, about the hull origin.
 
     Args:
         c: coefficients.
-        nu_r: [u v w p q r] relative to the water, FLU body frame (m/s, rad/s).
+        nu_r: [u v w p q r] relative to the water at the hull origin, FLU body frame
+            (m/s, rad/s).
         drag: include axial, crossflow and roll drag.
         lift: include the base lift.
+        shear: (g_y, g_z), the change of the lateral and vertical relative velocity per
+            metre along the hull axis that a current sheared with depth adds (1/s):
+            strip x then sees v + x (r + g_y) and w - x (q - g_z). With a pitched hull
+            each strip is at its own depth (:meth:`HydroHook._hull` computes them).
 
     Returns:
         [X Y Z K M N] in N and N m (a list: this runs in every physics stage).
@@ -253,7 +263,7 @@ def hull_wrench(c: PlantCoefficients, nu_r, *, drag: bool = True, lift: bool = T
         cd = hydro.hoerner_axial_cd(c.length, c.diameter, speed, c.nu_water)
         X = -0.5 * c.rho * cd * c.frontal_area * abs(u) * u
         # Crossflow strips: lateral section velocity v + x r, vertical w - x q (FLU).
-        sec = c.strip_x * np.array([[r], [-q]])
+        sec = c.strip_x * np.array([[r + shear[0]], [shear[1] - q]])
         sec[0] += v
         sec[1] += w
         dF = np.abs(sec)
@@ -437,6 +447,7 @@ class HydroHook:
         self._MA22 = c.added_mass[3:, 3:].copy()
         self._MA_lin = c.added_mass[:, :3].copy()
         self._still = not self.switches.current or self.current == type(self.current)()
+        self._sheared = not self._still and any(self.current.shear)
         self._buoyancy = c.rho * c.gravity * c.volume
         self._displaced_mass = c.rho * c.volume  # kg, for the Froude-Krylov force
         self._terms: dict[str, object] = {}  # [native] behind the `terms` property
@@ -614,6 +625,8 @@ class HydroHook:
         vc, dvc = self.current_at(d)
         if not self.clamped:
             self._hull(m, d, vc, dvc, terms)
+        if self._sheared and self.has_propulsor:  # the water at the screw's own depth
+            vc = self.current.at(d.time, -float(d.site_xpos[self.screw_site][2]))
         self._propulsion(m, d, vc, terms)
         self._terms = terms
 
@@ -653,7 +666,14 @@ class HydroHook:
             f = [a + b for a, b in zip(f, f_ca)]
             terms["added_mass_coriolis"] = f_ca
         if sw.drag or sw.lift:
-            f_v = hull_wrench(c, nu_r, drag=sw.drag, lift=sw.lift)
+            g = (0.0, 0.0)
+            if self._sheared:
+                # The strip at x along the hull is R6 x higher (R6 = z of the hull's
+                # x axis), so it sees the current at depth - R6 x: the relative
+                # velocity changes by R6 R^T dVc/ddepth per metre along the hull.
+                s0, s1, s2 = self.current.depth_gradient(d.time)
+                g = (R6 * (R1 * s0 + R4 * s1 + R7 * s2), R6 * (R2 * s0 + R5 * s1 + R8 * s2))
+            f_v = hull_wrench(c, nu_r, drag=sw.drag, lift=sw.lift, shear=g)
             f = [a + b for a, b in zip(f, f_v)]
             terms["hull_viscous"] = f_v
         if sw.restoring:

@@ -450,3 +450,34 @@ def test_python_hook_is_reentrant_across_threads():
     finally:
         sys.setswitchinterval(old)
     assert bad == []
+
+
+@pytest.mark.parametrize("native", [False, True])
+def test_screw_inflow_uses_the_current_at_the_screw_depth(native):
+    """A sheared current and the hull pitched 30 deg: the screw (1.2 m behind the hull
+    origin, so 0.6 m shallower or deeper) sees the current at its own depth. The
+    hook's thrust equals the B-series thrust at the advance speed computed from the
+    screw site's velocity minus the current at the site's depth."""
+    cur = Current(velocity=(-0.5, 0.2, 0.0), shear=(0.1, -0.05, 0.0))
+    with Simulator(environment=Environment(current=cur)) as sim:
+        hook = HydroHook(sim.model, sim.params, Environment(current=cur), native=native)
+        m, d = sim.model, sim.data
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, np.array([[math.cos(0.5), 0, math.sin(0.5)], [0, 1, 0],
+                                         [-math.sin(0.5), 0, math.cos(0.5)]]).ravel())
+        d.qpos[3:7] = q
+        d.qvel[0:3] = [1.0, 0.1, -0.2]
+        d.qvel[sim._vadr[N.SHAFT_JOINT]] = 80.0
+        mujoco.mj_forward(m, d)
+        hook(m, d)
+        c = hook.coefficients
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, N.SCREW_CENTRE)
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, site, res, 0)
+        n = d.xmat[sim.body_ids[N.DUCT]].reshape(3, 3)[:, 2]
+        depth = -d.site_xpos[site][2]
+        assert abs(depth - (-d.xpos[sim.body_ids[N.HULL]][2])) > 0.3  # it matters here
+        ua = float((res[3:] - np.array(cur.at(d.time, depth))) @ n)
+        spin = float(d.cvel[sim.body_ids[N.SCREW]][:3] @ n)
+        thrust, _ = c.screw.thrust_torque(spin / (2 * math.pi), c.screw.advance_speed(ua), c.rho)
+        assert hook.terms["screw_thrust"] == pytest.approx(thrust, rel=1e-12)

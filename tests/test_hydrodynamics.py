@@ -315,3 +315,41 @@ def test_accelerating_current_carries_the_hull_with_rho_v_plus_added_mass(hull_a
     assert worst < 1e-4 * swing
     assert abs(h.hook.terms["froude_krylov"][0]) > 0.0
     assert np.allclose(h.data.qvel[1:6], 0.0, atol=1e-9)  # pure surge
+
+
+def test_a_sheared_current_acts_on_each_strip_at_its_own_depth(hull_alone):
+    """The crossflow strips of a pitched, yawed hull in a sheared, pulsing current: the
+    hook's viscous wrench equals the strip sum with each strip's relative velocity
+    computed from scratch at its own depth (the hull point's velocity v + omega x r
+    minus the current there, in body axes), to 1e-12. The shear's share is
+    checked to matter (it moves the wrench by more than 1 %)."""
+    current = Current(velocity=(0.3, -0.4, 0.0), shear=(0.08, 0.12, 0.0),
+                      amplitude=0.5, period=9.0)
+    h = hull_alone(env=Environment(switches=HydroSwitches(added_mass=False,
+                                                          added_mass_coriolis=False,
+                                                          lift=False, restoring=False),
+                                   current=current))
+    R = rot_z(0.6) @ np.array([[math.cos(0.5), 0, math.sin(0.5)], [0, 1, 0],
+                               [-math.sin(0.5), 0, math.cos(0.5)]])  # pitched 29 deg
+    nu = np.array([0.9, 0.25, -0.1, 0.05, 0.15, -0.2])
+    h.data.time = 2.3
+    h.set_pose(R, nu)
+    c = h.hook.coefficients
+    got = np.array(h.hook.terms["hull_viscous"])
+    p0 = h.data.xpos[1].copy()
+    v_w, w_b = h.data.qvel[:3].copy(), h.data.qvel[3:6].copy()
+    Y = Z = M = N = 0.0
+    for x, k in zip(c.strip_x, c.strip_k):
+        r_b = np.array([x, 0.0, 0.0])
+        point = p0 + R @ r_b
+        v_point = R.T @ (v_w - np.array(current.at(h.data.time, -point[2]))) + np.cross(w_b, r_b)
+        lat, vert = v_point[1], v_point[2]
+        dY, dZ = -k * abs(lat) * lat, -k * abs(vert) * vert
+        Y, Z, M, N = Y + dY, Z + dZ, M - x * dZ, N + x * dY
+    assert got[1:3] == pytest.approx([Y, Z], rel=1e-12, abs=1e-12)
+    assert got[4:6] == pytest.approx([M, N], rel=1e-12, abs=1e-12)
+    flat = hull_alone(env=Environment(switches=h.hook.switches, current=Current(
+        velocity=current.at(h.data.time, -p0[2]))))  # same current at the origin, unsheared
+    flat.data.time = 2.3
+    flat.set_pose(R, nu)
+    assert np.abs(np.array(flat.hook.terms["hull_viscous"]) - got).max() > 0.01 * np.abs(got).max()

@@ -117,7 +117,7 @@ static double hoerner_axial_cd(const double* P, double speed) {
 }
 
 static void hull_wrench(const double* P, const int* I, const double nu[6], int drag,
-                        int lift, double out[6]) {
+                        int lift, const double g[2], double out[6]) {
   const double u = nu[0], v = nu[1], w = nu[2], p = nu[3], q = nu[4], r = nu[5];
   double X = 0.0, Y = 0.0, Z = 0.0, K = 0.0, M = 0.0, N = 0.0;
   const double rho = P[P_RHO];
@@ -130,10 +130,10 @@ static void hull_wrench(const double* P, const int* I, const double nu[6], int d
     const int n = I[I_N_STRIPS];
     const double* xs = P + I[I_OFF_STRIP_X];
     const double* ks = P + I[I_OFF_STRIP_K];
-    const double mq = -q;
+    const double rg = r + g[0], mq = g[1] - q; /* with the shear along the hull */
     double sum_lat = 0.0, sum_vert = 0.0, x_lat = 0.0, x_vert = 0.0;
     for (int i = 0; i < n; i++) {
-      double s_lat = xs[i] * r + v;
+      double s_lat = xs[i] * rg + v;
       double s_vert = xs[i] * mq + w;
       double f_lat = fabs(s_lat) * s_lat * ks[i];
       double f_vert = fabs(s_vert) * s_vert * ks[i];
@@ -256,7 +256,15 @@ static void hull(const mjModel* m, mjData* d, const double* P, const int* I,
   }
   if (I[I_SW_DRAG] || I[I_SW_LIFT]) {
     double fv[6];
-    hull_wrench(P, I, nu, I[I_SW_DRAG], I[I_SW_LIFT], fv);
+    double g[2] = {0.0, 0.0};
+    if (!I[I_STILL]) { /* Current.depth_gradient: shear * (1 + amp sin(2 pi t / period)) */
+      const double* shear = P + P_CUR_SHEAR;
+      const double kg = 1.0 + P[P_CUR_AMP] * sin(2.0 * AUV_PI * d->time / P[P_CUR_PERIOD]);
+      const double s0 = shear[0] * kg, s1 = shear[1] * kg, s2 = shear[2] * kg;
+      g[0] = R6 * (R1 * s0 + R4 * s1 + R7 * s2);
+      g[1] = R6 * (R2 * s0 + R5 * s1 + R8 * s2);
+    }
+    hull_wrench(P, I, nu, I[I_SW_DRAG], I[I_SW_LIFT], g, fv);
     for (int i = 0; i < 6; i++) {
       f[i] += fv[i];
       if (terms) terms[T_HULL_VISCOUS + i] = fv[i];
@@ -478,6 +486,14 @@ AUV_EXPORT void auv_hydro(const mjModel* m, mjData* d, const double* prm, const 
   double vc[3], dvc[3];
   current_at(prm, iprm, d, vc, dvc);
   if (!iprm[I_CLAMPED]) hull(m, d, prm, iprm, vc, dvc, terms);
+  if (!iprm[I_STILL] && iprm[I_HAS_PROPULSOR]) {
+    /* Current.at at the screw's own depth (a sheared current differs from the hull's) */
+    const double depth = -d->site_xpos[3 * iprm[I_SCREW_SITE] + 2];
+    const double* vel = prm + P_CUR_VEL;
+    const double* shear = prm + P_CUR_SHEAR;
+    const double k = 1.0 + prm[P_CUR_AMP] * sin(2.0 * AUV_PI * d->time / prm[P_CUR_PERIOD]);
+    for (int i = 0; i < 3; i++) vc[i] = (vel[i] + shear[i] * depth) * k;
+  }
   propulsion(m, d, prm, iprm, vc, terms);
   if (terms) terms[T_CALLS] += 1.0;
 }
