@@ -280,7 +280,8 @@ class WristDrive:
         s = sim.params.servo
         self._vs = s.supply_voltage
         self._i_max = s.current_limit
-        self._act_adr: list[int] | None = None  # current_fraction's slots in data.act
+        # current_fraction's slots in data.act (the dcmotor currents)
+        self._act_adr = current_slots(sim.model, sim.wrist_motor_ids).tolist()
         self._gear = s.gear_ratio
         self._servo = None
         self._pd = None
@@ -347,8 +348,6 @@ class WristDrive:
         the ideal drive, whose PD has no current)."""
         if self._servo is None:
             return 0.0
-        if self._act_adr is None:
-            self._act_adr = current_slots(self.sim.model, self.sim.wrist_motor_ids).tolist()
         act = self.sim.data.act
         return max(abs(float(act[a])) for a in self._act_adr) / self._i_max
 

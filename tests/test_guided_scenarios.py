@@ -102,14 +102,22 @@ def test_a_missing_required_key(tmp_path):
         scenario_from_dict(tomllib.loads(text), tmp_path / "x.toml")
 
 
-def test_a_guided_run_stops_with_its_mission(tmp_path, capsys):
+def _run_to_one_waypoint(tmp_path, guidance: str = "", tail: str = ""):
+    """The waypoint mission cut to its first waypoint (1.5 m ahead), run with
+    ``stop_when_done`` through the CLI; ``guidance`` is appended to ``[guidance]``.
+    Returns (run folder, summary)."""
     path = tmp_path / "s.toml"
     path.write_text(HEAD + MISSIONS["waypoints"].split("[[mission.waypoint]]\nx_m = 20")[0]
-                    + "\n[guidance]\nstop_when_done = true\n\n[output]\nrerun = false\n"
-                    "report = false\n\n[[expect]]\nmetric = \"cross_track_max_m\"\nmax = 0.1\n")
+                    + "\n[guidance]\nstop_when_done = true\n" + guidance
+                    + "\n[output]\nrerun = false\nreport = false\n" + tail)
     out = tmp_path / "run"
     assert main(["run", str(path), "--out", str(out)]) == 0
-    summary = json.loads((out / "summary.json").read_text())
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_a_guided_run_stops_with_its_mission(tmp_path, capsys):
+    out, summary = _run_to_one_waypoint(
+        tmp_path, tail="\n[[expect]]\nmetric = \"cross_track_max_m\"\nmax = 0.1\n")
     assert summary["mission_type"] == "waypoints"
     stop = summary["stopped_at_s"]
     assert stop is not None and 0.2 < stop < 1.0  # 1.5 m ahead, 1 m acceptance radius
@@ -169,13 +177,8 @@ def test_bad_autopilot_and_los_entries_are_one_line_errors(tmp_path, table, mess
 def test_the_acceptance_radius_from_the_file_decides_when_the_mission_ends(tmp_path):
     """The waypoint 1.5 m ahead: reached within 1.0 s with the default 1 m acceptance
     radius (the test above), after 1.0 s with 0.3 m (1.2 m to go at about 1 m/s)."""
-    path = tmp_path / "s.toml"
-    path.write_text(HEAD + MISSIONS["waypoints"].split("[[mission.waypoint]]\nx_m = 20")[0]
-                    + "\n[guidance]\nstop_when_done = true\n[guidance.los]\n"
-                    "acceptance_radius = 0.3\n\n[output]\nrerun = false\nreport = false\n")
-    out = tmp_path / "run"
-    assert main(["run", str(path), "--out", str(out)]) == 0
-    stop = json.loads((out / "summary.json").read_text())["stopped_at_s"]
+    _, summary = _run_to_one_waypoint(tmp_path, "[guidance.los]\nacceptance_radius = 0.3\n")
+    stop = summary["stopped_at_s"]
     assert stop is not None and 1.0 < stop < 1.6
 
 
