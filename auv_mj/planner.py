@@ -62,10 +62,37 @@ thrust is turned into the motion laws of the three actuators by the inverse kine
    demands grow quickly with kappa: coning at 0.25 Hz with 20 rpm of duct spin needs
    14 rad/s^2 at 30 deg of tilt, 39 at 40 deg and 79 at 44 deg, against the 30 rad/s^2
    that 15 A give on the 1 kg m^2 reflected rotor inertia. Such a command saturates the
-   servo, whose errors then carry the real mechanism towards singular poses (measured:
-   kappa above 2000 at 52 deg of tilt); the planner flags it but does not prevent it (a
-   joint-space rate limiter made it worse: lagging set-points cut corners in joint
-   space, off the IK path).
+   servo, whose errors then carry the real mechanism towards singular poses (measured
+   without a governor: kappa 1320 and 53.5 deg of tilt, coning at 0.25 Hz at the limit
+   with 20 rpm of spin; with it, kappa 5.5 and 44.1 deg).
+
+5. **Time-scaling governor** (:class:`TimeScaling`, optional): instead of asking the
+   joints for what they cannot do, the planner slows the *command's clock*. It plans
+   at a mission time tau that advances at a speed sigma = dtau/dt in (0, 1] (Hollerbach
+   1984, "Dynamic scaling of manipulator trajectories"), so the set-points stay on the
+   commanded path (every one is an IK solution of the limited command at some tau;
+   a joint-space rate limiter was tried first and made things worse: lagging
+   set-points cut corners in joint space, off the IK path) and only the pace changes.
+   With theta' = dtheta/dtau and theta'' from the same differences at tau (on the
+   uneven spacing tau - sigma h, tau, tau + h while governed: the last set-point is
+   the point behind)::
+
+       rate  = theta' sigma,     accel = theta'' sigma^2 + theta' sigma'
+
+   Each period the governor moves sigma towards
+
+       sigma_cap = min(1, V / max|theta'|, sqrt(A_c / max|theta''|))
+
+   (V = ``rate_fraction`` ``max_rate``, A_c = ``accel_fraction`` ``max_accel``) at
+   |theta' sigma'| <= A_s = ``brake_fraction`` ``max_accel``, and keeps it no higher
+   than it can still brake down from in time for any cap it sees in the next
+   ``horizon_s`` of the command (:meth:`WristPlanner._bound`, samples every
+   ``sample_s``): the rate and the acceleration stay within the fractions of what
+   the motors can do, leaving the rest for the loads and the feedback
+   (``rate_limited`` still reports the full limits). The command falls behind
+   real time by ``lag`` = t - tau, which is kept: the mission is delayed, not
+   skipped. While sigma = 1 and the lag is zero the governed planner gives the same
+   set-points as the plain one, bit for bit.
 
 Frames: orientations are in the wrist base frame W (:mod:`auv_mj.wrist`), angles in
 rad, times in s. Numpy and the wrist kinematics only; no MuJoCo.
@@ -85,6 +112,7 @@ from auv_mj.wrist import SphericalWrist, UnreachableError
 __all__ = [
     "SPIN_MODES",
     "Setpoint",
+    "TimeScaling",
     "WristPlanner",
     "AxisPlaneError",
     "condition_number",
@@ -101,6 +129,10 @@ _BISECTIONS = 30  # tilt bisection steps of the dexterity guard (2^-30 of the ti
 
 Command = Callable[[float], tuple[float, float, float]]
 """``command(t) -> (delta_r, delta_d, spin)`` in rad: the thrust law and spin angle."""
+
+Preview = Callable[[float], tuple[float, float, float]]
+"""``preview(t) -> (delta_r, delta_d, spin_rate)`` (rad, rad, rad/s): the thrust law and
+the spin *rate*, for the governor's look-ahead (:meth:`WristPlanner.plan`)."""
 
 
 # ------------------------------------------------------------------------------------
@@ -211,6 +243,140 @@ def _kappa(A, b) -> float:
 # The planner
 # ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
+class TimeScaling:
+    """The time-scaling governor's settings (module docstring, item 5).
+
+    Attributes:
+        enabled: plan at a governed mission time (False: the plain planner).
+        rate_fraction: share of the joints' feasible rate ``max_rate`` (the no-load
+            speed) the governed set-points may use: the rest of the supply voltage is
+            left over the back-EMF for the current.
+        accel_fraction: share of the feasible acceleration ``max_accel`` (the current
+            limit on the rotor inertia) for the path's curvature; the rest is for
+            the loads, the feedback and changes of pace.
+        brake_fraction: share of ``max_accel`` for changes of pace,
+            |theta' dsigma/dt| <= brake_fraction max_accel.
+        horizon_s: how far ahead (s of mission time) the governor looks for demands
+            it must slow down for in time.
+        sample_s: the spacing of its look-ahead samples (s of mission time).
+        min_speed: the smallest pace dtau/dt, so that a mission never stops.
+    """
+
+    enabled: bool = True
+    rate_fraction: float = 0.7
+    accel_fraction: float = 0.75
+    brake_fraction: float = 0.2
+    horizon_s: float = 1.0
+    sample_s: float = 0.005
+    min_speed: float = 0.02
+
+    def __post_init__(self):
+        for name in ("rate_fraction", "accel_fraction", "brake_fraction", "min_speed"):
+            value = getattr(self, name)
+            if not 0.0 < value <= 1.0:
+                raise ValueError(f"{name} = {value!r}: expected in (0, 1]")
+        if not 0.0 < self.horizon_s <= 10.0:
+            raise ValueError(f"horizon_s = {self.horizon_s!r}: expected in (0, 10] (s)")
+        if not 0.0 < self.sample_s <= self.horizon_s:
+            raise ValueError(f"sample_s = {self.sample_s!r}: expected > 0 and at most"
+                             f" horizon_s = {self.horizon_s!r}")
+
+    def cap(self, d, dd, max_rate: float, max_accel: float) -> float:
+        """sigma_cap: the largest pace (<= 1) at which the path with derivatives
+        ``d`` = dtheta/dtau, ``dd`` = d^2 theta/dtau^2 asks at most the rate and
+        curvature fractions of the joints."""
+        rate = max(abs(x) for x in d)  # (lists of floats: faster than numpy for 3)
+        curv = max(abs(x) for x in dd)
+        out = 1.0
+        if rate * out > self.rate_fraction * max_rate:
+            out = self.rate_fraction * max_rate / rate
+        if curv * out * out > self.accel_fraction * max_accel:
+            out = math.sqrt(self.accel_fraction * max_accel / curv)
+        return out
+
+
+class _Preview:
+    """The governor's look-ahead: the set-points on a grid of mission times ahead.
+
+    Samples at tau_j = j ``sample_s`` from just behind the current mission time to
+    ``horizon_s`` ahead, each solved once by the branch rule from the one before (the
+    first from the current set-point), with the command of the period in which it
+    entered the horizon. For each inner sample it keeps (tau_j, sigma_cap_j,
+    max|theta'_j|) from its neighbours' differences.
+
+    With a ``preview`` the spin angle of each new sample is the previous sample's plus
+    ``sample_s`` times the preview's spin rate at the midpoint, so that consecutive
+    samples agree however the caller extrapolates its command (a closure that
+    continues the spin from "now" gives samples made in different periods
+    that disagree by its extrapolation error, which the second difference
+    magnifies 1 / sample_s^2 times).
+    """
+
+    def __init__(self, planner: "WristPlanner", gov: TimeScaling):
+        self.planner = planner
+        self.gov = gov
+        self.dt = gov.sample_s
+        # Samples ahead in preallocated rows [lo, hi) of (tau_j, cap_j, max|theta'_j|)
+        # (compacted when full) rather than arrays rebuilt every period.
+        self.size = 2 * int(math.ceil(gov.horizon_s / gov.sample_s)) + 8
+        self.rows = np.zeros((3, self.size))
+        self.reset()
+
+    def reset(self) -> None:
+        self.j = None  # index of the last solved sample
+        self.theta: list[np.ndarray] = []  # the last two solved samples
+        self.spin = 0.0  # spin angle of the last sample (rad), with a preview
+        self.lo = self.hi = 0
+        self.short = 0  # samples in [lo, hi) with cap_j < 1
+
+    def update(self, tau: float, theta0, command: Command,
+               preview: Preview | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Extend the grid to tau + horizon and drop what is behind tau; returns the
+        (tau_j, sigma_cap_j, max|theta'_j|) of the samples ahead (views)."""
+        pl, dt, gov = self.planner, self.dt, self.gov
+        first = math.floor(tau / dt) + 1
+        last = math.ceil((tau + gov.horizon_s) / dt) + 1
+        if self.j is None or self.j < first - 1:  # start, or fallen behind the grid
+            self.reset()
+            prev = np.asarray(theta0, dtype=float)
+            for k in (first - 2, first - 1):
+                cmd = command(k * dt)
+                _, prev, *_ = pl.limit(pl.desired(*cmd), prev, guard=False)
+                self.theta.append(prev)
+                self.spin = cmd[2]
+                self.j = k
+        rows = self.rows
+        while self.j < last:
+            k = self.j + 1
+            if preview is None:
+                cmd = command(k * dt)
+            else:
+                dr, dd_, _ = preview(k * dt)
+                self.spin += dt * preview((k - 0.5) * dt)[2]
+                cmd = (dr, dd_, self.spin)
+            _, th, *_ = pl.limit(pl.desired(*cmd), self.theta[-1], guard=False)
+            a, b = self.theta
+            d = ((th - a) / (2.0 * dt)).tolist()  # at sample k - 1
+            dd = ((th - 2.0 * b + a) / (dt * dt)).tolist()
+            if self.hi == self.size:  # compact
+                n = self.hi - self.lo
+                rows[:, :n] = rows[:, self.lo:self.hi]
+                self.lo, self.hi = 0, n
+            rows[0, self.hi] = (k - 1) * dt
+            cap = rows[1, self.hi] = gov.cap(d, dd, pl.max_rate, pl.max_accel)
+            self.short += cap < 1.0
+            rows[2, self.hi] = max(abs(x) for x in d)
+            self.hi += 1
+            self.theta = [b, th]
+            self.j = k
+        while self.lo < self.hi and rows[0, self.lo] <= tau:
+            self.short -= rows[1, self.lo] < 1.0
+            self.lo += 1
+        return (rows[0, self.lo:self.hi], rows[1, self.lo:self.hi],
+                rows[2, self.lo:self.hi])
+
+
+@dataclass(frozen=True)
 class Setpoint:
     """The actuator set-points of one control instant, and how they were limited.
 
@@ -231,6 +397,9 @@ class Setpoint:
             ``max_rate`` / ``max_accel`` (the feed-forward is clipped at ``clip`` times
             those).
         branch_reset: the nearest IK root was not the working mode (see the module).
+        mission_time: the command's time tau the set-points are for (s): ``t`` less
+            the governor's lag (``t`` without a governor).
+        speed: the pace dtau/dt the set-points move at (1 without a governor).
     """
 
     t: float
@@ -245,6 +414,13 @@ class Setpoint:
     dexterity_limited: bool
     rate_limited: bool
     branch_reset: bool
+    mission_time: float = math.nan
+    speed: float = 1.0
+
+    @property
+    def governed(self) -> bool:
+        """The governor has slowed the command (now or earlier: the lag is kept)."""
+        return self.speed < 1.0 or self.mission_time < self.t
 
     @property
     def saturated(self) -> bool:
@@ -273,6 +449,9 @@ class WristPlanner:
         soft_zone: width (rad) of the smooth approach to ``wrist.max_tilt`` (0: a hard
             clip, :meth:`SphericalWrist.saturate`).
         theta0: the actuator angles to continue from (default ``wrist.home_theta()``).
+        governor: the time-scaling governor (:class:`TimeScaling`; None or disabled:
+            none). It needs finite ``max_rate`` and ``max_accel``, and :meth:`plan`
+            called once per ``step``.
     """
 
     def __init__(
@@ -287,6 +466,7 @@ class WristPlanner:
         soft_zone: float = math.radians(3.0),
         clip: float = 2.0,
         theta0=None,
+        governor: TimeScaling | None = None,
     ):
         if spin_mode not in SPIN_MODES:
             raise ValueError(
@@ -315,13 +495,30 @@ class WristPlanner:
         if not 0.0 <= soft_zone < wrist.max_tilt:
             raise ValueError(f"soft_zone = {soft_zone!r}: expected in [0, max_tilt)")
         self.soft_zone = float(soft_zone)
+        if governor is not None and not governor.enabled:
+            governor = None
+        if governor is not None and not (math.isfinite(self.max_rate)
+                                         and math.isfinite(self.max_accel)):
+            raise ValueError("governor: expected finite max_rate and max_accel")
+        self.governor = governor
+        self._preview = _Preview(self, governor) if governor is not None else None
         self._sign = -wrist.mode  # sign of B_ii in the working mode
         self.reset(home if theta0 is None else theta0)
 
     def reset(self, theta) -> None:
         """Continue the branch rule from the actuator angles ``theta`` (rad)."""
         self._prev = np.asarray(theta, dtype=float).reshape(3).copy()
-        self._last = None  # (t, R, theta) of the last set-point
+        self._last = None  # (tau, R, theta) of the last set-point
+        self.lag = 0.0  # s, real time less mission time at the next set-point
+        self.speed = 1.0  # the pace dtau/dt to the next set-point
+        self._speed_rate = 0.0  # its rate of change over the last period (1/s)
+        if getattr(self, "_preview", None) is not None:
+            self._preview.reset()
+
+    def mission_time(self, t: float) -> float:
+        """The mission time the next set-points (for real time ``t``) are planned at:
+        ``t`` less the governor's lag (s)."""
+        return t - self.lag if self.lag else t
 
     @property
     def theta(self) -> np.ndarray:
@@ -408,34 +605,104 @@ class WristPlanner:
         Rm, th, k, rs = best
         return Rm, th, tilt_lim, True, k, rs
 
+    # -- the governor ---------------------------------------------------------------
+    def _bound(self, tau: float, theta, d, dd, command: Command,
+               preview: Preview | None) -> tuple[float, float]:
+        """The governor's bound on the pace, and its braking rate (module docstring,
+        item 5).
+
+        The pace may be at most the cap here and, for each look-ahead sample j, at
+        most sqrt(cap_j^2 + 2 b (tau_j - tau)): slowing down at |dsigma/dt| <= b,
+        d(sigma^2)/dtau = 2 dsigma/dt, so from there the pace can still be brought
+        down to cap_j by tau_j. b = brake_fraction max_accel / max|theta'| over
+        the window (1/s)."""
+        gov = self.governor
+        pv = self._preview
+        taus, caps, rates = pv.update(tau, theta, command, preview)
+        d, dd = d.tolist(), dd.tolist()
+        bound = gov.cap(d, dd, self.max_rate, self.max_accel)
+        if bound == 1.0 and not pv.short and self.speed == 1.0:
+            return 1.0, math.inf  # nothing here or ahead to slow down for
+        here = max(abs(x) for x in d)
+        top = max(here, float(rates.max())) if rates.size else here
+        brake = gov.brake_fraction * self.max_accel / top if top > 0.0 else math.inf
+        if pv.short and math.isfinite(brake):
+            bound = min(bound, float(np.sqrt(caps * caps + 2.0 * brake * (taus - tau)).min()))
+        return max(gov.min_speed, bound), brake
+
+    def _advance(self, bound: float, brake: float) -> None:
+        """Move the pace towards ``bound`` at no more than ``brake`` and advance the
+        lag. (Braking harder when over the bound, e.g. between two look-ahead samples
+        where the cap dips below their interpolation, costs more acceleration in
+        theta' dsigma/dt than the few per cent of excess curvature it removes.)"""
+        gov, h, speed = self.governor, self.step, self.speed
+        step = brake * h
+        nxt = max(gov.min_speed, min(max(bound, speed - step), speed + step, 1.0))
+        self._speed_rate = (nxt - speed) / h
+        self.speed = nxt
+        if nxt != 1.0 or self.lag:
+            self.lag += (1.0 - nxt) * h
+
     # -- set-points -----------------------------------------------------------------
-    def plan(self, t: float, command: Command) -> Setpoint:
+    def plan(self, t: float, command: Command, preview: Preview | None = None) -> Setpoint:
         """The set-points for time ``t``; advances the branch rule to them.
 
         Args:
             t: the control instant (s).
-            command: ``command(tau) -> (delta_r, delta_d, spin)`` (rad). It is
-                evaluated at ``t`` and ``t + h``, and at ``t - h`` unless the previous
-                call was for ``t - h`` (then its set-point is the past point of the
-                difference: the path actually commanded).
+            command: ``command(tau) -> (delta_r, delta_d, spin)`` (rad), a function of
+                the mission time. It is evaluated at tau = :meth:`mission_time` (``t``
+                without a governor) and ``tau + h``, and at ``tau - h`` unless the
+                previous call was for ``tau - h`` (then its set-point is the past
+                point of the difference: the path actually commanded).
+            preview: the same law with the spin rate in place of the spin angle, for
+                the governor's look-ahead (:class:`_Preview`); without one it samples
+                ``command`` ahead, which suits a command that is one function of time.
         """
         h = self.step
         prev = self._prev
-        Rd = self.desired(*command(t))
+        tau = self.mission_time(t)
+        speed = self.speed
+        Rd = self.desired(*command(tau))
         R0, th0, tilt_lim, dex_lim, kappa, reset = self.limit(Rd, prev)
         # The neighbours get the dexterity guard only near its bound (where it could
         # act within h), so that the differenced rates are those of the limited path.
         near = dex_lim or kappa > 0.9 * self.max_condition
         last = self._last
-        if last is not None and abs(t - h - last[0]) <= 1e-9 * max(1.0, abs(t)):
+        span = 2.0 * h  # mission time from the point behind to the point ahead
+        Rp, thp, *_ = self.limit(self.desired(*command(tau + h)), th0, guard=near)
+        if last is not None and abs(tau - h - last[0]) <= 1e-9 * max(1.0, abs(tau)):
             Rm, thm = last[1], last[2]
+            d = (thp - thm) / (2.0 * h)  # dtheta/dtau
+            dd = (thp - 2.0 * th0 + thm) / (h * h)
+        elif self.governor is not None and last is not None and 0.0 < tau - last[0] < h:
+            # Governed: the last set-point is tau - sigma h back. Three-point
+            # differences on the uneven spacing (h1 behind, h ahead), one IK fewer.
+            Rm, thm = last[1], last[2]
+            h1 = tau - last[0]
+            span = h1 + h
+            den = h1 * h * span
+            d = (h1 * h1 * thp - h * h * thm - (h1 * h1 - h * h) * th0) / den
+            dd = 2.0 * (h1 * thp - span * th0 + h * thm) / den
         else:
-            Rm, thm, *_ = self.limit(self.desired(*command(t - h)), th0, guard=near)
-        Rp, thp, *_ = self.limit(self.desired(*command(t + h)), th0, guard=near)
-        rate = (thp - thm) / (2.0 * h)
-        accel = (thp - 2.0 * th0 + thm) / (h * h)
+            Rm, thm, *_ = self.limit(self.desired(*command(tau - h)), th0, guard=near)
+            d = (thp - thm) / (2.0 * h)
+            dd = (thp - 2.0 * th0 + thm) / (h * h)
+        rate, accel = d, dd
+        axis_rate = (Rp[:, 2] - Rm[:, 2]) / span
         self._prev = th0
-        self._last = (float(t), R0, th0)
+        first = self._last is None
+        self._last = (float(tau), R0, th0)
+        if self.governor is not None:
+            bound, brake = self._bound(tau, th0, d, dd, command, preview)
+            if first and bound < 1.0:
+                # A mission may begin with more than the joints can do; there is no
+                # motion yet to slow down: start at the bound.
+                speed = self.speed = bound
+            if speed != 1.0 or self._speed_rate != 0.0:  # (at 1: the plain path, exactly)
+                rate = d * speed
+                accel = dd * (speed * speed) + d * self._speed_rate
+                axis_rate = axis_rate * speed
+            self._advance(bound, brake)
         rate_lim = bool(np.abs(rate).max() > self.max_rate
                         or np.abs(accel).max() > self.max_accel)
         if rate_lim:
@@ -443,7 +710,7 @@ class WristPlanner:
             rate = np.clip(rate, -c * self.max_rate, c * self.max_rate)
             accel = np.clip(accel, -c * self.max_accel, c * self.max_accel)
         if self.spin_mode == "paper":
-            R_desired = orientation_fast(*command(t))
+            R_desired = orientation_fast(*command(tau))
         else:
             R_desired = Rd
         return Setpoint(
@@ -453,12 +720,14 @@ class WristPlanner:
             accel=accel,
             R=R0,
             R_desired=R_desired,
-            axis_rate=(Rp[:, 2] - Rm[:, 2]) / (2.0 * h),
+            axis_rate=axis_rate,
             condition=kappa,
             tilt_limited=bool(tilt_lim),
             dexterity_limited=bool(dex_lim),
             rate_limited=rate_lim,
             branch_reset=bool(reset),
+            mission_time=float(tau),
+            speed=float(speed),
         )
 
 

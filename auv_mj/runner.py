@@ -67,6 +67,7 @@ from auv_mj.mjcf.servo import current_slots, motor_currents
 from auv_mj.planner import (
     AxisPlaneError,
     Setpoint,
+    TimeScaling,
     WristPlanner,
     condition_number,
     jacobian_fast,
@@ -544,6 +545,13 @@ METRICS: dict[str, Metric] = {
     "rate_limited_fraction": _M(
         "fraction of samples whose rate or acceleration feed-forward was clipped (the"
         " command asked more of the joints than they can do)", _mean("rate_limited")),
+    "max_mission_lag_s": _M(
+        "how far the wrist's command fell behind real time (s): the time-scaling"
+        " governor slowed it where the joints could not follow (0 without)",
+        _max("mission_lag_s")),
+    "governed_fraction": _M(
+        "fraction of samples with the wrist's command slowed by the governor",
+        lambda a, m: float(np.mean(a["wrist_pace"][m] < 1.0))),
     "max_servo_current_a": _M(
         "largest |armature current| of the three wrist motors (A)", _motors_absmax("current_a")),
     "max_servo_voltage_v": _M(
@@ -857,7 +865,7 @@ class _Sampler:
                 "thrust_axis_x", "thrust_axis_y", "thrust_axis_z")]
             + [(c, "planner") for c in ("condition_number", "achieved_condition_number",
                                         "tilt_limited", "dexterity_limited",
-                                        "rate_limited")]
+                                        "rate_limited", "mission_lag_s", "wrist_pace")]
             + [(f"theta{i}_{q}", "wrist") for q in ("rad", "ref_rad", "rate_rad_s", "error_rad")
                for i in (1, 2, 3)]
             + [(c, "drive") for c in WristDrive.signal_names()]
@@ -905,10 +913,10 @@ class _Sampler:
             n_des = sp.R_desired[:, 2]
             flags = (sp.condition, condition_number(sim.wrist, sim.wrist_angles, Rp),
                      float(sp.tilt_limited), float(sp.dexterity_limited),
-                     float(sp.rate_limited))
+                     float(sp.rate_limited), sp.t - sp.mission_time, sp.speed)
         else:
             n_ref, rate, n_des = loop.R_ref[:, 2], np.zeros(3), loop.R_ref[:, 2]
-            flags = (math.nan, math.nan, 0.0, 0.0, 0.0)
+            flags = (math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 1.0)
         err = _angle_deg(n_ref, n)
         perp, along = self.plane_error(n_ref, rate, n)
         if sp is not None:  # the set-points at this instant, continued as the axis is
@@ -986,6 +994,9 @@ class _Loop:
         self.drive = WristDrive(sim, kind=ctl.kind, gains=ctl.gains, servo=ctl.servo,
                                 period=self.period)
         s = sim.params.servo
+        governor = None
+        if ctl.kind == "servo" and scenario.guided is None:
+            governor = TimeScaling(**ctl.governor)
         self.planner = WristPlanner(
             sim.wrist, spin_mode=ctl.spin_mode, max_condition=ctl.max_condition,
             step=self.period,
@@ -993,6 +1004,7 @@ class _Loop:
             # acceleration on the reflected rotor inertia (for rate_limited)
             max_rate=s.supply_voltage / (s.back_emf_constant * s.gear_ratio),
             max_accel=s.current_limit * s.torque_constant / (s.rotor_inertia * s.gear_ratio),
+            governor=governor,
         )
         self.coefficients = (
             sim.hydro.coefficients if sim.hydro is not None
@@ -1067,12 +1079,18 @@ class _Loop:
 
     def _command(self, t: float):
         """command(tau) for the planner: the channels at tau (not before 0) and the
-        spin angle continued from t by the trapezoid of the spin rate."""
+        spin angle continued from t by the trapezoid of the spin rate.
+
+        ``t`` and ``tau`` are mission times (the planner's :meth:`mission_time`: real
+        time less the governor's lag); the trim's spin rate counts per unit of it, so
+        the governor slows the trim's spin with the rest of the command."""
         ms = self.mission
         spin0 = self.spin
         rate0 = ms.value("duct_spin_rpm", t) * _RPM
         trim, trim_acc = self.trim_rate, self.trim_accel
         here = self._angles(t, spin0)
+
+        T = self.period
 
         def command(tau: float) -> tuple[float, float, float]:
             if tau == t:
@@ -1080,10 +1098,20 @@ class _Loop:
             tc = max(tau, 0.0)
             dt = tau - t
             rate1 = ms.value("duct_spin_rpm", tc) * _RPM
-            return self._angles(
-                tc, spin0 + dt * (0.5 * (rate0 + rate1) + trim + 0.5 * trim_acc * dt))
+            if abs(dt) <= T:
+                trim_part = trim + 0.5 * trim_acc * dt
+            else:  # the governor's look-ahead: the trim's rate of change for one period
+                trim_part = trim + trim_acc * math.copysign(T, dt) * (1.0 - 0.5 * T / abs(dt))
+            return self._angles(tc, spin0 + dt * (0.5 * (rate0 + rate1) + trim_part))
 
         return command
+
+    def _preview(self, tau: float) -> tuple[float, float, float]:
+        """The governor's look-ahead (:data:`auv_mj.planner.Preview`): the thrust
+        angles at mission time tau and the spin rate there, the trim's held."""
+        tc = max(tau, 0.0)
+        dr, dd, _ = self._angles(tc, 0.0)
+        return dr, dd, self.mission.value("duct_spin_rpm", tc) * _RPM + self.trim_rate
 
     # -- measurements ---------------------------------------------------------------
     def measure(self) -> tuple[float, float, float, float]:
@@ -1159,13 +1187,18 @@ class _Loop:
         if self.guided is not None and self.guided.due(t):
             m = self.probe.measure()
             self.mission_log.record(m, self.guided.update(m))
-        self.cmd = {c: ms.value(c, t) for c in CHANNELS}
-        # Spin angle at t: the mission's integral and the trim's (its rate was held
-        # over the last period).
+        # The wrist's channels at the mission time tm (the governor's, t - lag); the
+        # screw's at t.
+        tm = self.planner.mission_time(t)
+        pace = self.planner.speed  # d(tm)/dt since the last period
+        self.cmd = {c: ms.value(c, tm) for c in CHANNELS}
+        self.cmd["screw_rpm"] = ms.value("screw_rpm", t)
+        # Spin angle at tm: the mission's integral and the trim's (its rate was held
+        # over the last period, which advanced the mission time by pace T).
         if self.ticks:
-            T = self.period
+            T = self.period if pace == 1.0 else self.period * pace
             self.trim_angle += self.trim_rate * T + 0.5 * self.trim_accel * T * T
-        self.spin = ms.advance_spin(t) + self.trim_angle
+        self.spin = ms.advance_spin(tm) + self.trim_angle
         roll, p, n_rev, u = self.measure()
         if self.trim is not None:
             lead = self._spin_lead()
@@ -1181,11 +1214,11 @@ class _Loop:
             if lead and lead * self.trim_out.spin_rate > 0.0:
                 # still pushing the way the servos cannot follow: restart the trim's
                 # filter from the duct's own spin (its share of it)
-                self.trim_out = self.trim.track(
-                    self.duct_rate() - self.cmd["duct_spin_rpm"] * _RPM)
+                duct = self.duct_rate() if pace == 1.0 else self.duct_rate() / pace
+                self.trim_out = self.trim.track(duct - self.cmd["duct_spin_rpm"] * _RPM)
             self.trim_rate = self.trim_out.spin_rate
             self.trim_accel = self.trim_out.spin_accel
-        sp = self.planner.plan(t, self._command(t))
+        sp = self.planner.plan(t, self._command(tm), self._preview)
         self.setpoint = sp
         self.R_ref = sp.R
         self.ref_angles = wk.thrust_angles(sp.R)

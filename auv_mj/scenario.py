@@ -194,6 +194,10 @@ class ControllerSpec:
         gains: ``[controller.gains]``, the stand-in's.
         servo: ``[controller.servo]``, the servo's options.
         trim_gains: ``[controller.trim_gains]``.
+        governor: ``[controller.governor]``, the planner's time-scaling governor
+            (every :class:`auv_mj.planner.TimeScaling` field). It acts on timed
+            missions with the servo drive; a guided mission's commands are feedback,
+            rate-limited by its own allocation, and the trim yields to the steering.
     """
 
     rate_hz: float
@@ -204,6 +208,7 @@ class ControllerSpec:
     trim: bool = False
     servo: dict[str, Any] = field(default_factory=dict)
     trim_gains: dict[str, Any] = field(default_factory=dict)
+    governor: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -793,13 +798,15 @@ def _options(ctx: _Ctx, table: dict, prefix: str, specs: dict, params: VehiclePa
     return out
 
 
-def _controller(ctx: _Ctx, data: dict, dt: float, params: VehicleParams) -> ControllerSpec:
-    from auv_mj.planner import SPIN_MODES, WristPlanner
+def _controller(ctx: _Ctx, data: dict, dt: float, params: VehicleParams,
+                guided: bool = False) -> ControllerSpec:
+    from auv_mj.planner import SPIN_MODES, TimeScaling, WristPlanner
     from auv_mj.runner import DRIVE_KINDS, WristDrive  # the drive owns its option lists
 
     ctl = _table(ctx, data, "controller")
     _check_keys(ctx, ctl, "controller", ("rate_hz", "kind", "spin_mode", "max_condition",
-                                         "trim", "gains", "servo", "trim_gains"))
+                                         "trim", "gains", "servo", "trim_gains",
+                                         "governor"))
     rate = _number(ctx, "controller.rate_hz", ctl.get("rate_hz", 1.0 / dt), lo=0.0, lo_open=True)
     if not _whole_steps(rate, dt):
         raise ctx.fail(
@@ -842,9 +849,16 @@ def _controller(ctx: _Ctx, data: dict, dt: float, params: VehicleParams) -> Cont
                      WristDrive.SERVO, params)
     trim_gains = _options(ctx, _table(ctx, ctl, "trim_gains", "controller"),
                           "controller.trim_gains", WristDrive.TRIM, params)
+    gov_raw = _table(ctx, ctl, "governor", "controller")
+    governor = _dataclass_table(ctx, gov_raw, "controller.governor", TimeScaling)
+    if guided or choices["kind"] != "servo":
+        if governor["enabled"] and "enabled" in gov_raw:
+            raise ctx.fail("controller.governor.enabled", "= true: expected false here (the"
+                           " governor time-scales timed missions driven by the servo)")
+        governor["enabled"] = False  # the resolved scenario says what runs
     return ControllerSpec(rate_hz=rate, gains=gains, kind=choices["kind"],
                           spin_mode=choices["spin_mode"], max_condition=max_condition,
-                          trim=trim, servo=servo, trim_gains=trim_gains)
+                          trim=trim, servo=servo, trim_gains=trim_gains, governor=governor)
 
 
 def _output(ctx: _Ctx, data: dict, dt: float, control_rate: float) -> OutputSpec:
@@ -947,7 +961,7 @@ def scenario_from_dict(
     mission = _mission(ctx, data, params)
     raw_mission = _table(ctx, data, "mission")
     guided = _guided(ctx, raw_mission, initial, clamped) if "type" in raw_mission else None
-    controller = _controller(ctx, data, dt, params)
+    controller = _controller(ctx, data, dt, params, guided=guided is not None)
     guidance = _guidance(ctx, data, guided, 1.0 / controller.rate_hz)
     output = _output(ctx, data, dt, controller.rate_hz)
     if rerun is not None:
@@ -1070,6 +1084,7 @@ def resolved_dict(s: Scenario) -> dict[str, Any]:
             "gains": dict(s.controller.gains),
             "servo": dict(s.controller.servo),
             "trim_gains": dict(s.controller.trim_gains),
+            "governor": dict(s.controller.governor),
         },
         "output": dataclasses.asdict(s.output),
         "expect": [

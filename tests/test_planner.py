@@ -18,6 +18,7 @@ from auv_mj import wrist as wk
 from auv_mj.geometry import VehicleGeometry
 from auv_mj.planner import (
     AxisPlaneError,
+    TimeScaling,
     WristPlanner,
     condition_number,
     jacobian_fast,
@@ -172,10 +173,76 @@ def test_axis_plane_error_of_a_planar_swing():
     assert e(n_ref, rate, lag)[1] == pytest.approx(math.degrees(0.01), rel=1e-6)
 
 
-def _sweep(tmp_path, amplitude_deg, cone_hz, spin_rpm, duration):
+# -- the time-scaling governor ------------------------------------------------------
+_MAX_RATE, _MAX_ACCEL = 12.0, 30.0  # rad/s, rad/s^2: the runner's figures for Table I
+
+
+def _coning(amplitude_deg, cone_hz, spin_rpm):
+    a, w, ws = math.radians(amplitude_deg), 2 * math.pi * cone_hz, spin_rpm * math.pi / 30
+    return lambda t: (a * math.sin(w * t), a * math.cos(w * t), ws * t)
+
+
+def test_the_governor_leaves_a_feasible_command_alone(wrist):
+    """The paper's mission law (20 deg at 0.2 Hz, duct at -60 rpm) asks 8 rad/s and
+    12 rad/s^2 of the joints, within the governor's fractions: its set-points are
+    the plain planner's, bit for bit, on the mission clock = real time."""
+    a, w = math.radians(20.0), 2 * math.pi * 0.2
+    command = lambda t: (0.0, a * math.sin(w * t), -2 * math.pi * t)  # noqa: E731
+    plain = WristPlanner(wrist, max_rate=_MAX_RATE, max_accel=_MAX_ACCEL)
+    gov = WristPlanner(wrist, max_rate=_MAX_RATE, max_accel=_MAX_ACCEL,
+                       governor=TimeScaling())
+    for k in range(1, 5001):
+        p, g = plain.plan(k * 1e-3, command), gov.plan(k * 1e-3, command)
+        assert np.array_equal(p.theta, g.theta) and np.array_equal(p.rate, g.rate)
+        assert np.array_equal(p.accel, g.accel)
+        assert g.mission_time == g.t and g.speed == 1.0 and not g.governed
+    assert gov.lag == 0.0
+
+
+@pytest.mark.parametrize("amplitude_deg, cone_hz, spin_rpm", [(44.0, 0.25, 20.0),
+                                                               (60.0, 0.5, 60.0)])
+def test_the_governor_slows_an_infeasible_command_along_its_path(wrist, amplitude_deg,
+                                                                 cone_hz, spin_rpm):
+    """Coning at the tilt limit with the duct spinning asks the joints several times
+    the current-limited acceleration (the plain planner flags it and clips its
+    feed-forward). Governed, the set-points are still the limited command, each at
+    its own mission time, but the mission clock slows: the joints' rate and
+    acceleration stay within the fractions. Tolerance: the rate within
+    ``rate_fraction``; the acceleration within (``accel_fraction`` +
+    ``brake_fraction``) of the limit (the path's curvature plus the change of pace)
+    plus 5 %, for dips of the cap between the 5 ms look-ahead samples (measured
+    peaks 27.1 and 27.3 rad/s^2 against 28.5; with 10 ms samples 27.3 and 30.0)."""
+    command = _coning(amplitude_deg, cone_hz, spin_rpm)
+    ts = TimeScaling()
+    plain = WristPlanner(wrist, max_rate=_MAX_RATE, max_accel=_MAX_ACCEL)
+    gov = WristPlanner(wrist, max_rate=_MAX_RATE, max_accel=_MAX_ACCEL, governor=ts)
+    flagged, rates, accels, lags, paces = 0, [], [], [], []
+    for k in range(1, 8001):
+        t = k * 1e-3
+        flagged += plain.plan(t, command).rate_limited
+        sp = gov.plan(t, command)
+        R, theta, *_ = gov.limit(gov.desired(*command(sp.mission_time)), sp.theta)
+        assert np.allclose(sp.R, R, atol=1e-12) and np.allclose(sp.theta, theta, atol=1e-12)
+        rates.append(np.abs(sp.rate).max())
+        accels.append(np.abs(sp.accel).max())
+        lags.append(t - sp.mission_time)
+        paces.append(sp.speed)
+        assert not sp.rate_limited
+    assert flagged > 1000  # the plain planner asks too much for much of the run
+    assert max(rates) <= ts.rate_fraction * _MAX_RATE
+    assert max(accels) <= 1.05 * (ts.accel_fraction + ts.brake_fraction) * _MAX_ACCEL
+    assert np.all(np.diff(lags) >= -1e-12)  # the lag is kept, never made up
+    assert min(paces) >= ts.min_speed and max(paces) <= 1.0
+    assert 0.1 < np.mean(paces) < 0.9  # slowed, and still going
+    with pytest.raises(ValueError, match="accel_fraction = 0: expected in"):
+        TimeScaling(accel_fraction=0)
+
+
+def _sweep(tmp_path, amplitude_deg, cone_hz, spin_rpm, duration, governor=None):
     data = {
         "schema_version": 1, "name": "sweep", "description": "tilt sweep",
         "duration_s": duration, "clamped": True,
+        "controller": {"governor": governor or {}},
         "mission": {"command": [
             {"t": 0.0, "screw_rpm": 600.0, "duct_spin_rpm": spin_rpm,
              "delta_r_deg": {"amplitude": 0.0, "frequency_hz": cone_hz}},
@@ -207,3 +274,28 @@ def test_sweep_through_and_beyond_the_reachable_cone(tmp_path):
     assert tilt.max() < 45.0  # the limit is 44 deg
     assert m["max_closure_wrist_rad"] < 1e-4
     assert m["max_closure_drive_rad"] < 1e-4
+
+
+def test_fast_coning_at_the_limit_is_slowed_down_instead_of_saturating(tmp_path):
+    """The sweep's command, four times faster on a four-times-faster spin (0.25 Hz,
+    20 rpm) through the whole loop: without the governor the current-limited servo
+    cannot follow, and its errors carry the mechanism 9 deg past the tilt limit
+    towards a singular pose (measured: kappa 1320, 53.5 deg, servo saturated 65 % of
+    the time). With it (the default) the mission runs later (lag 2.8 s after 8 s)
+    and the reached pose stays within the dexterity bound (kappa 5.5, 44.1 deg)."""
+    bounds = dict(kappa=8.0, tilt=45.0, saturated=0.02)
+    sc, s, m = _sweep(tmp_path, 70.0, 0.25, 20.0, 8.0)
+    tilt = np.degrees(np.arccos(np.clip(s["thrust_axis_x"], -1.0, 1.0)))
+    assert m["max_achieved_condition_number"] < bounds["kappa"]
+    assert tilt.max() < bounds["tilt"]
+    assert m["servo_saturation_fraction"] < bounds["saturated"]  # measured 0.005
+    assert m["rate_limited_fraction"] == 0.0
+    assert 1.0 < m["max_mission_lag_s"] < 6.0 and m["governed_fraction"] > 0.5
+    assert m["max_closure_wrist_rad"] < 1e-4
+    # The same run on the real-time clock: what the governor prevents.
+    sc, s, m = _sweep(tmp_path, 70.0, 0.25, 20.0, 8.0, governor={"enabled": False})
+    tilt = np.degrees(np.arccos(np.clip(s["thrust_axis_x"], -1.0, 1.0)))
+    assert m["max_achieved_condition_number"] > 10 * bounds["kappa"]
+    assert tilt.max() > bounds["tilt"] + 5.0
+    assert m["servo_saturation_fraction"] > 0.3
+    assert m["max_mission_lag_s"] == 0.0 and m["governed_fraction"] == 0.0
