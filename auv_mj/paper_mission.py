@@ -37,9 +37,10 @@ the B-series torque, and the paper's spin mode (the same angle added to all thre
 actuators). :data:`VARIANTS` change one thing of case (c) at a time to see what halves
 the band. :data:`SPIN_CASES` repeat (a)-(c) with the duct at -20 rpm: there the
 paper's order (ideal best, uncompensated friction worst) holds on the propeller axis,
-which at -60 rpm it does not (the friction is a common-mode lag at both spins, and
-``case_stats`` splits the actuator errors into that common mode and the differential
-rest). :func:`roll_experiment` runs the free vehicle straight at 1000 rpm with the
+which at -60 rpm with S2 it does not for the band (the friction is a common-mode lag
+at both spins, and ``case_stats`` splits the actuator errors into that common mode and
+the differential rest). :data:`S4_CASES` repeat (a)-(c) at -60 rpm with the stiffer
+servo S4: the differential part shrinks and the order holds there too. :func:`roll_experiment` runs the free vehicle straight at 1000 rpm with the
 trim control off and on.
 
 Run ``python benchmarks/paper_mission.py OUT`` (or :func:`write_report`).
@@ -69,6 +70,7 @@ __all__ = [
     "CASES",
     "VARIANTS",
     "SPIN_CASES",
+    "S4_CASES",
     "PAPER_BAND_DEG",
     "build_scenario",
     "run_case",
@@ -172,6 +174,20 @@ def _with_spin(case: Case, rpm: float) -> Case:
 SPIN_CASES: tuple[Case, ...] = tuple(_with_spin(c, SPIN_STUDY_RPM) for c in CASES[:3])
 """Cases (a)-(c) with the duct at -20 rpm instead of -60 (bench): where dry friction
 decides the order of the three on the propeller axis (see :func:`case_stats`)."""
+
+_S4 = {"servo": {"amplifier_gain": 0.805}}
+
+
+def _with_gain(case: Case) -> Case:
+    """The case with the servo at gain S4 (its other controller keys kept)."""
+    return Case(f"{case.key}_s4", f"{case.label}, gain S4", case.base,
+                dict(case.overrides), merge(case.controller, _S4), dict(case.top))
+
+
+S4_CASES: tuple[Case, ...] = tuple(_with_gain(c) for c in CASES[:3])
+"""Cases (a)-(c) at the paper's -60 rpm with the stiffer servo S4 (bench): the
+differential error shrinks to a quarter, dry friction's common-mode lag decides, and
+the paper's order holds at its own spin."""
 
 
 def build_scenario(case: Case, *, duration: float | None = None,
@@ -563,6 +579,12 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
             r = run_case(case, duration=duration, settle_s=settle_s)
             spin_results.append(r)
             say(f"{r.case.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
+    s4_results = []
+    if variants:
+        for case in S4_CASES:
+            r = run_case(case, duration=duration, settle_s=settle_s)
+            s4_results.append(r)
+            say(f"{r.case.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
     roll_rows = roll_experiment(duration=roll_duration) if roll else []
     for r in roll_rows:
         say(f"roll {r['torque_model']:8s} {r['hull']:18s} trim {r['trim']!s:5s}"
@@ -571,10 +593,10 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
     # CSV tables
     with (out / "cases.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
-        keys = sorted({k for r in [*main.values(), *var_results, *spin_results]
-                       for k in r.stats})
+        every = [*main.values(), *var_results, *spin_results, *s4_results]
+        keys = sorted({k for r in every for k in r.stats})
         w.writerow(["case", "hull", "label", *keys])
-        for r in [*main.values(), *var_results, *spin_results]:
+        for r in every:
             w.writerow([r.case.key, r.case.base, r.case.label,
                         *[repr(r.stats.get(k, math.nan)) for k in keys]])
     with (out / "effort.csv").open("w", newline="") as fh:
@@ -628,6 +650,15 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
                   " it turns the whole mechanism about the coaxial axis, and whether"
                   " that adds to or takes from the differential error on the axis"
                   " depends on their relative phase, i.e. on the spin rate.", ""]
+    if s4_results:
+        b = {r.case.key[0]: r.stats["band_deg"] for r in s4_results}
+        rms = {r.case.key[0]: r.stats["rms_deg"] for r in s4_results}
+        lines += ["## Friction with the stiffer servo S4 (-60 rpm, bench)", "",
+                  _table_md(s4_results), "",
+                  "Band order: " + " < ".join(sorted(b, key=b.get)) + "; rms order: "
+                  + " < ".join(sorted(rms, key=rms.get)) + " (the paper's: a < c < b)."
+                  " With S4 the differential actuator error is a quarter of S2's, so"
+                  " the friction's common-mode lag decides at the paper's own spin.", ""]
     if roll_rows:
         lines += ["## Roll compensation experiment (1000 rpm straight ahead)", "",
                   "| torque model | hull | trim | mean roll (deg) | peak roll (deg) |"
@@ -648,5 +679,6 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
         "cases": {k: r.stats for k, r in main.items()},
         "variants": {r.case.key: r.stats for r in var_results},
         "spin": {r.case.key: r.stats for r in spin_results},
+        "s4": {r.case.key: r.stats for r in s4_results},
         "roll": [{k: v for k, v in r.items() if k != "series"} for r in roll_rows],
     }

@@ -20,6 +20,7 @@ import pytest
 
 from auv_mj.paper_mission import (
     CASES,
+    S4_CASES,
     SPIN_CASES,
     PAPER_BAND_DEG,
     build_scenario,
@@ -115,3 +116,19 @@ def test_at_a_slower_spin_friction_orders_the_propeller_axis_error():
     cm = {k: v["common_mean_deg"] for k, v in r.items()}
     # common mode: ref - actual, negative (the spin runs negative, so the actuators lag)
     assert cm["b"] < cm["c"] < cm["a"] < 0.0
+
+
+def test_with_the_stiffer_servo_friction_orders_the_axis_error_at_the_papers_spin():
+    """At the paper's own -60 rpm, with gain S4 (K_a i_r = 80.5 V/rad) the
+    differential actuator error falls from 0.14 to 0.033 deg rms and the common-mode
+    friction lag decides: ideal best, uncompensated worst, in the band and in the rms.
+    Measured (6 s, t >= 2 s): bands 0.0540 / 0.0559 / 0.0637 deg, rms 0.0241 / 0.0253
+    / 0.0301 for (a) / (c) / (b). (With S2 the band order of (b) reverses at this spin;
+    see the README.)"""
+    r = {c.key[0]: run_case(c, duration=6.0, settle_s=2.0).stats for c in S4_CASES}
+    for stat in ("band_deg", "rms_deg"):
+        v = {k: x[stat] for k, x in r.items()}
+        assert v["a"] < v["c"] < v["b"], (stat, v)
+    assert r["b"]["band_deg"] - r["c"]["band_deg"] > 0.005  # 0.0078
+    assert max(x["differential_rms_deg"] for x in r.values()) < 0.05
+    assert r["c"]["band_deg"] < PAPER_BAND_DEG / 10
