@@ -308,7 +308,7 @@ def run_case(case: Case, *, duration: float | None = None, settle_s: float = 2.0
 # Roll compensation experiment
 # --------------------------------------------------------------------------------------
 def _straight(trim: bool, torque_model: str, duration: float, speed: float,
-              timestep: float, current: float = 0.0) -> Scenario:
+              timestep: float, current: float = 0.0, towed: bool = False) -> Scenario:
     path = paths.scenarios_dir() / "straight_1000rpm_trim.toml"
     with path.open("rb") as fh:
         data = tomllib.load(fh)
@@ -317,17 +317,21 @@ def _straight(trim: bool, torque_model: str, duration: float, speed: float,
     data["timestep_s"] = timestep
     data["vehicle"] = {"params": "auv", "overrides": {"screw.torque_model": torque_model}}
     data["initial"]["speed_m_s"] = speed
+    if current or towed:
+        # The bench and towed rows ask what spin balances the torque at all: search
+        # the whole range (in a mission the feed-forward stops at ff_range_rpm, trim.py
+        # says why).
+        gains = data["controller"].setdefault("trim_gains", {})
+        gains["ff_range_rpm"] = gains.get("max_spin_rpm", 120.0)
+    if towed:
+        data["tow"] = {"speed_m_s": speed}
     if current:
         data["clamped"] = True
         data["initial"] = {"depth_m": 5.0}
-        # The bench row asks what spin balances the torque at all: search the whole
-        # range (in a mission the feed-forward stops at ff_range_rpm, trim.py says why).
-        gains = data["controller"].setdefault("trim_gains", {})
-        gains["ff_range_rpm"] = gains.get("max_spin_rpm", 120.0)
         data.setdefault("environment", {})["current"] = {"velocity": [current, 0.0, 0.0]}
     data["output"] = {"log_rate_hz": 50.0, "rerun": False, "report": False}
     data["expect"] = []
-    data["name"] = f"roll_{'trim' if trim else 'off'}_{torque_model}"
+    data["name"] = f"roll_{'trim' if trim else 'off'}_{torque_model}{'_towed' if towed else ''}"
     return scenario_from_dict(data, path, duration=duration)
 
 
@@ -336,21 +340,25 @@ def roll_experiment(*, duration: float = 30.0, average_s: float = 10.0,
                     speed: float = 2.9) -> list[dict[str, Any]]:
     """Free vehicle straight ahead at 1000 rpm, trim off and on.
 
-    Returns one row per (torque model, trim): the mean roll and the mean duct spin over
-    the last ``average_s`` seconds, the peak |roll| over the run, the steady speed, the
-    screw torque and the trim's feed-forward spin. Also, for each torque model, the
-    clamped hull at the paper's u = 1 m/s (a 1 m/s current), where only the
-    feed-forward acts: the duct spin the model asks for there.
+    Returns one row per (torque model, hull, trim): the mean roll and the mean duct
+    spin over the last ``average_s`` seconds, the peak |roll| over the run, the steady
+    speed, the screw torque and the trim's feed-forward spin; the hull free at its
+    self-propulsion speed (``speed``), and towed at the paper's u = 1 m/s by a
+    carriage that holds the surge speed (``[tow]``: roll, pitch and yaw free). Also,
+    for each torque model, the clamped hull at u = 1 m/s (a 1 m/s current), where only
+    the feed-forward acts: the duct spin the model asks for there.
     """
     rows = []
     for tm in torque_models:
-        for trim in (False, True):
-            sc = _straight(trim, tm, duration, speed, timestep)
+        for towed, trim in ((False, False), (False, True), (True, False), (True, True)):
+            sc = _straight(trim, tm, duration, 1.0 if towed else speed, timestep,
+                           towed=towed)
             start = time.perf_counter()
             s = simulate(sc).series()
             m = s["t_s"] >= s["t_s"][-1] - average_s - 1e-9
             rows.append({
-                "torque_model": tm, "trim": trim, "hull": "free",
+                "torque_model": tm, "trim": trim,
+                "hull": "towed, u = 1 m/s" if towed else "free",
                 "roll_mean_deg": float(np.mean(s["roll_deg"][m])),
                 "roll_peak_deg": float(np.max(np.abs(s["roll_deg"]))),
                 "roll_steady_pp_deg": float(np.ptp(s["roll_deg"][m])),

@@ -263,7 +263,7 @@ class TimeScaling:
     """
 
     enabled: bool = True
-    rate_fraction: float = 0.7
+    rate_fraction: float = 0.85
     accel_fraction: float = 0.75
     brake_fraction: float = 0.2
     horizon_s: float = 1.0

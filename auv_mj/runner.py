@@ -49,7 +49,7 @@ import shutil
 import time
 import traceback
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace as _replace
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -881,6 +881,9 @@ class _Sampler:
         self.guided = scenario.guided is not None
         if self.guided:  # after the force terms: cross_track_m may be NaN
             self.columns += [(c, "guidance") for c in GUIDANCE_COLUMNS]
+        self.towed = scenario.tow is not None
+        if self.towed:
+            self.columns += [("tow_force_n", "tow")]
 
     def current(self, t: float, depth: float) -> tuple[float, float, float]:
         env = self.env
@@ -962,6 +965,8 @@ class _Sampler:
                 row.append(float(np.ravel(value)[i]) if value is not None else math.nan)
         if self.guided:
             row.extend(self.guidance_row(loop))
+        if self.towed:
+            row.append(loop.tow_force)
         return row
 
     @staticmethod
@@ -1012,8 +1017,15 @@ class _Loop:
         )
         self.trim = None
         if ctl.trim:
-            self.trim = TrimController(self.coefficients, TrimGains(**ctl.trim_gains),
-                                       self.period)
+            gains = TrimGains(**ctl.trim_gains)
+            if governor is not None:
+                # The trim's spin may not ask more than the governor lets the joints do
+                # (at zero tilt every joint turns at the spin rate): a target beyond it
+                # would be slowed by the governor while the trim winds up against it.
+                top = governor.rate_fraction * self.planner.max_rate / _RPM
+                if gains.max_spin_rpm > top:
+                    gains = _replace(gains, max_spin_rpm=top)
+            self.trim = TrimController(self.coefficients, gains, self.period)
             self._max_lead = math.radians(self.trim.gains.max_lead_deg)
         self._hull_id = sim.body_ids[N.HULL]
         self._platform_id = sim.body_ids[N.WRIST_PLATFORM]
@@ -1064,6 +1076,14 @@ class _Loop:
         self.ref_angles = wk.thrust_angles(R0)
         self.trim_out = None
         self.probe = gd.SimProbe(sim) if self.guided is not None else None
+        self.tow = scenario.tow
+        self.tow_force = 0.0  # N, along the hull's heading
+        self._tow_integral = 0.0  # m, of the speed error
+        if self.tow is not None:
+            # surge mass: the whole free tree plus the hull's surge added mass
+            self._tow_mass = (float(sim.model.body_subtreemass[self._hull_id])
+                              + float(self.coefficients.added_mass[0, 0]))
+            self._cob = np.asarray(self.coefficients.cob, dtype=float)
 
     @property
     def done(self) -> bool:
@@ -1200,6 +1220,8 @@ class _Loop:
             self.trim_angle += self.trim_rate * T + 0.5 * self.trim_accel * T * T
         self.spin = ms.advance_spin(tm) + self.trim_angle
         roll, p, n_rev, u = self.measure()
+        if self.tow is not None:
+            self._pull(u)
         if self.trim is not None:
             lead = self._spin_lead()
             # Steering first: while a wrist motor is near its current limit, or the
@@ -1210,7 +1232,8 @@ class _Loop:
             busy = tg.yield_to_steering and (
                 self.drive.current_fraction() > tg.yield_current
                 or (self.setpoint is not None and self.setpoint.rate_limited))
-            self.trim_out = self.trim.update(roll, p, n_rev, u, hold=busy)
+            self.trim_out = self.trim.update(roll, p, n_rev, u, hold=busy,
+                                             saturated=pace < 1.0)
             if lead and lead * self.trim_out.spin_rate > 0.0:
                 # still pushing the way the servos cannot follow: restart the trim's
                 # filter from the duct's own spin (its share of it)
@@ -1227,6 +1250,27 @@ class _Loop:
         sim.data.ctrl[sim.screw_motor_id] = self.cmd["screw_rpm"] * _RPM
         self.ticks += 1
         self.saturated_ticks += sp.saturated
+
+    def _pull(self, u: float) -> None:
+        """The towing carriage (:class:`auv_mj.scenario.TowSpec`): a PI loop on the
+        surge speed through the water ``u`` (m/s) sets a horizontal force along the
+        hull's heading, applied at the centre of buoyancy (``xfrc_applied`` is a force
+        and a torque about the hull's centre of mass) and held for the period."""
+        tow, T = self.tow, self.period
+        tau_c = tow.time_constant_s
+        e = tow.speed_m_s - u
+        self._tow_integral += e * T
+        M = self._tow_mass
+        self.tow_force = F = 2.0 * M / tau_c * e + M / (tau_c * tau_c) * self._tow_integral
+        d = self.sim.data
+        hull = self._hull_id
+        R = d.xmat[hull].reshape(3, 3)
+        hx, hy = float(R[0, 0]), float(R[1, 0])
+        norm = math.hypot(hx, hy) or 1.0
+        f = [F * hx / norm, F * hy / norm, 0.0]
+        cb = (d.xpos[hull] + R @ self._cob - d.xipos[hull]).tolist()
+        d.xfrc_applied[hull, :3] = f
+        d.xfrc_applied[hull, 3:] = _cross(cb, f)
 
     def _spin_lead(self) -> float:
         """Anti-windup of the trim's spin angle (``trim_gains.max_lead_deg``).

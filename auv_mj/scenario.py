@@ -177,6 +177,27 @@ class InitialState:
 
 
 @dataclass(frozen=True)
+class TowSpec:
+    """``[tow]``: a towing carriage that holds the hull's surge speed through the water.
+
+    A horizontal force along the hull's heading, through the centre of buoyancy (so it
+    turns nothing: roll, pitch, yaw, heave and sway stay free), set by a PI loop on the
+    measured surge speed through the water. With the screw running it is the
+    dynamometer of a self-propulsion test at a speed other than the self-propulsion
+    point (negative: it brakes); the force is logged (``tow_force_n``).
+
+    Attributes:
+        speed_m_s: the surge speed through the water it holds (m/s).
+        time_constant_s: the speed loop's time constant (s): PI gains 2 M / tau and
+            M / tau^2 on the surge mass M (rigid body plus added mass), a double pole
+            at -1 / tau.
+    """
+
+    speed_m_s: float
+    time_constant_s: float = 0.5
+
+
+@dataclass(frozen=True)
 class ControllerSpec:
     """``[controller]``: the control rate, the wrist drive, the planner and the trim.
 
@@ -301,6 +322,7 @@ class Scenario:
     schema_version: int = SCHEMA_VERSION
     guided: GuidedMission | None = None  # a [mission] type; then ``mission`` is ()
     guidance: GuidanceSpec = field(default_factory=GuidanceSpec)
+    tow: TowSpec | None = None  # [tow]: the surge speed held by a towing carriage
 
     @property
     def n_steps(self) -> int:
@@ -452,7 +474,7 @@ def _whole_steps(rate_hz: float, dt: float) -> bool:
 _TOP_KEYS = (
     "schema_version", "name", "description", "duration_s", "timestep_s", "seed",
     "clamped", "vehicle", "environment", "initial", "mission", "guidance", "controller",
-    "output", "expect",
+    "output", "expect", "tow",
 )
 
 
@@ -969,6 +991,7 @@ def scenario_from_dict(
     if report is not None:
         output = dataclasses.replace(output, report=report)
     expect = _expectations(ctx, data, guided is not None)
+    tow = _tow(ctx, data, clamped, guided is not None)
     return Scenario(
         path=path,
         name=name,
@@ -987,6 +1010,24 @@ def scenario_from_dict(
         params=params,
         guided=guided,
         guidance=guidance,
+        tow=tow,
+    )
+
+
+def _tow(ctx: _Ctx, data: dict, clamped: bool, guided: bool) -> TowSpec | None:
+    if "tow" not in data:
+        return None
+    tow = _table(ctx, data, "tow")
+    _check_keys(ctx, tow, "tow", ("speed_m_s", "time_constant_s"), required=("speed_m_s",))
+    if clamped:
+        raise ctx.fail("tow", "expected no [tow] with clamped = true (the hull is held)")
+    if guided:
+        raise ctx.fail("tow", "expected no [tow] on a guided mission (its speed"
+                              " autopilot sets the speed)")
+    return TowSpec(
+        speed_m_s=_number(ctx, "tow.speed_m_s", tow["speed_m_s"], lo=-10.0, hi=10.0),
+        time_constant_s=_number(ctx, "tow.time_constant_s", tow.get("time_constant_s", 0.5),
+                                lo=0.0, hi=100.0, lo_open=True),
     )
 
 
@@ -1073,6 +1114,7 @@ def resolved_dict(s: Scenario) -> dict[str, Any]:
             },
         },
         "initial": dataclasses.asdict(s.initial),
+        **({"tow": dataclasses.asdict(s.tow)} if s.tow is not None else {}),
         "mission": _mission_out(s),
         **({"guidance": dataclasses.asdict(s.guidance)} if s.guided is not None else {}),
         "controller": {

@@ -315,7 +315,7 @@ class TrimController:
         self.last = TrimOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
 
     def update(self, roll: float, roll_rate: float, n_rev: float, u: float, *,
-               hold: bool = False) -> TrimOutput:
+               hold: bool = False, saturated: bool = False) -> TrimOutput:
         """One period: the spin rate now and its acceleration over the period.
 
         The output filter is critically damped, Omega'' = w^2 (target - Omega) -
@@ -332,6 +332,11 @@ class TrimController:
             hold: yield this period, e.g. while the servos cannot follow the
                 steering: the spin rate falls towards 0 at ``max_accel``, the integral
                 is kept; flagged saturated.
+            saturated: the spin is being slowed downstream (the planner's
+                time-scaling governor: the joints are at their rate or acceleration
+                bound): the integral stops while it would push the spin further the
+                same way (conditional integration), so that it does not wind up
+                against a spin the servos cannot give.
         """
         g = self.gains
         if g.feedforward:
@@ -349,7 +354,8 @@ class TrimController:
         # direction the integral would push it (d Omega / d integral = -k_i / D > 0
         # for roll > 0).
         self._integral_before = self.integral
-        if not hold and not (clamped and roll * (raw - target) > 0.0):
+        further = saturated and -g.ki * roll / D * target > 0.0
+        if not hold and not further and not (clamped and roll * (raw - target) > 0.0):
             self.integral += roll * self.period
             if g.ki > 0.0:
                 bound = 2.0 * self._max * abs(D) / g.ki

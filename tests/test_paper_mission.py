@@ -98,6 +98,7 @@ def test_full_report(tmp_path):
     roll = {(r["torque_model"], r["trim"], r["hull"]): r for r in out["roll"]}
     assert abs(roll[("b-series", True, "free")]["roll_mean_deg"]) < 0.1
     assert np.sign(roll[("b-series", False, "free")]["roll_mean_deg"]) == -1
+    assert roll[("b-series", False, "towed, u = 1 m/s")]["roll_mean_deg"] < -2.0
 
 
 def test_at_a_slower_spin_friction_orders_the_propeller_axis_error():
