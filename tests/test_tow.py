@@ -101,3 +101,27 @@ def test_tow_is_rejected_where_it_cannot_act(tmp_path):
     with pytest.raises(ScenarioError, match="tow.time_constant_s = 0: expected"):
         scenario_from_dict({**base, "tow": {"speed_m_s": 1.0, "time_constant_s": 0.0}},
                            tmp_path / "c.toml")
+
+
+def test_at_the_papers_speed_the_trim_cancels_the_papers_torque():
+    """Eq. 5.1 at the paper's operating point: towed at u = 1 m/s, 1000 rpm, with the
+    paper's K_Q = 0.015 (1.37 N m) the trim's feed-forward finds the counter-rotation
+    that cancels it (-87 rpm) and the roll stays within 0.5 deg (measured +0.03 deg,
+    0.08 deg peak to peak; -1.39 deg with the trim off). The B-series torque (2.67 N m)
+    would need more than the governor lets the servos spin (97 rpm, 85 % of the no-load
+    joint speed): the trim saturates there, steadily (no limit cycle against the
+    governor's clock), and cuts the heel from 4.2 to 1.2 deg."""
+    from auv_mj.paper_mission import _straight
+
+    out = {}
+    for model in ("paper", "b-series"):
+        s = simulate(_straight(True, model, 20.0, 1.0, 0.001, towed=True)).series()
+        m = s["t_s"] >= 12.0
+        out[model] = (float(np.mean(s["roll_deg"][m])), float(np.ptp(s["roll_deg"][m])),
+                      float(np.mean(s["duct_rate_rpm"][m])))
+    roll, pp, duct = out["paper"]
+    assert abs(roll) < 0.5 and pp < 0.5
+    assert -95.0 < duct < -80.0
+    roll, pp, duct = out["b-series"]
+    assert -2.0 < roll < -0.5 and pp < 0.5  # reduced from -4.2, not cancelled
+    assert duct == pytest.approx(-97.4, abs=1.0)  # at the cap
