@@ -1,8 +1,10 @@
 """The ``auv-mj`` command line (also ``python -m auv_mj``).
 
-Subcommands: ``run`` (scenarios, headless, one run folder each), ``check`` (validate
-scenarios without running), ``list`` (bundled scenarios), ``view`` (open a recording
-in the rerun viewer), ``build-model`` (regenerate or check the committed MJCF).
+Subcommands: ``run`` (scenarios, headless, one run folder each), ``sweep`` (one
+scenario over the product of ``--set KEY=V1,V2`` settings, a table of metrics),
+``check`` (validate scenarios without running), ``list`` (bundled scenarios), ``view``
+(open a recording in the rerun viewer), ``build-model`` (regenerate or check the
+committed MJCF).
 
 Exit codes: 0 success, 1 a failed check (a failed expectation, a run that raised, a
 stale model), 2 bad input. User errors print one line on stderr and no traceback.
@@ -155,6 +157,82 @@ def _run(args: argparse.Namespace) -> int:
     return code
 
 
+_SWEEP_METRICS = {
+    "timed": ("max_thrust_error_deg", "rms_axis_error_deg", "max_abs_roll_deg",
+              "mean_duct_rate_rpm", "servo_saturation_fraction", "max_mission_lag_s"),
+    "guided": ("time_to_complete_s", "cross_track_rms_m", "depth_error_rms_m",
+               "roll_rms_deg", "servo_saturation_fraction", "servo_energy_j"),
+}
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import csv
+
+    from auv_mj.compare import (SweepError, load_variant, metric_rows, parse_setting,
+                                run_variants, sweep_variants)
+    from auv_mj.runner import GUIDANCE_METRICS, METRICS, RunError, RunFolderError, check_run_folder
+    from auv_mj.scenario import ScenarioError, resolve_scenario_path
+
+    try:
+        path = resolve_scenario_path(args.scenario)
+        settings = [parse_setting(t) for t in args.set]
+        variants = sweep_variants(settings)
+        known = list(METRICS) + list(GUIDANCE_METRICS)
+        for name in args.metric:
+            if name not in known:
+                raise SweepError(f"--metric {name!r}: expected one of the metrics in"
+                                 " scenarios/README.md (e.g. max_abs_roll_deg)")
+        if len(variants) > args.max_runs:
+            raise SweepError(f"--set: {len(variants)} runs, expected at most --max-runs"
+                             f" = {args.max_runs}")
+        first = load_variant(path, variants[0], duration=args.duration)
+        for v in variants[1:]:
+            load_variant(path, v, duration=args.duration)
+    except (ScenarioError, SweepError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    stem = Path(path).stem
+    out = Path(args.out) if args.out else Path(args.runs_dir) / (
+        f"{stem}-sweep-{time.strftime('%Y%m%d-%H%M%S')}")
+    try:
+        check_run_folder(out)
+    except RunFolderError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    metrics = list(args.metric) or list(_SWEEP_METRICS[
+        "guided" if first.guided is not None else "timed"])
+    print(f"{stem}: {len(variants)} runs -> {out}", file=sys.stderr)
+    try:
+        folders = run_variants(path, variants, out, jobs=args.jobs, duration=args.duration,
+                               rerun=args.rerun, report=args.report)
+    except RunError as exc:
+        print(f"error: {path}: a run failed: {exc} (see {exc.failed_folder}/error.txt)",
+              file=sys.stderr)
+        return EXIT_FAILED
+    rows = metric_rows(folders, variants, settings, metrics)
+    heads = list(rows[0])
+    with (out / "sweep.csv").open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(heads)
+        for r in rows:
+            w.writerow(["" if r[h] is None else str(r[h]).lower() if isinstance(r[h], bool)
+                        else r[h] for h in heads])
+
+    def cell(v):
+        if v is None:
+            return "-"
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    lines += ["| " + " | ".join(cell(r[h]) for h in heads) + " |" for r in rows]
+    text = "\n".join(lines) + "\n"
+    (out / "sweep.md").write_text(f"# Sweep of {path}\n\n" + text, encoding="utf-8")
+    print(text, end="")
+    return EXIT_FAILED if any(r["expectations"] != "ok" for r in rows) else EXIT_OK
+
+
 def _check(args: argparse.Namespace) -> int:
     scenarios = _load_all(args)
     if scenarios is None:
@@ -227,6 +305,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
+    p = sub.add_parser("sweep", help="run one scenario over a product of settings; a table")
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="scenario file (or the name of a bundled one, e.g. smoke)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2",
+                   help="a dotted scenario key and its values (TOML literals), e.g."
+                        " controller.trim=false,true or"
+                        " vehicle.overrides.wrist.alpha2_deg=70,80,90; repeat for a product")
+    p.add_argument("--metric", action="append", default=[], metavar="NAME",
+                   help="a summary metric to tabulate (repeatable; default: a set for"
+                        " timed or guided missions)")
+    p.add_argument("--out", metavar="DIR", help="the sweep folder (absent or empty)")
+    p.add_argument("--runs-dir", default="runs", metavar="DIR",
+                   help="parent of the default folder <name>-sweep-<timestamp>")
+    p.add_argument("--jobs", type=_positive_int, default=1, metavar="N",
+                   help="runs in parallel (processes)")
+    p.add_argument("--duration", type=_positive_float, metavar="S",
+                   help="simulated time (s), replacing duration_s")
+    p.add_argument("--max-runs", type=_positive_int, default=64, metavar="N",
+                   help="refuse a product of more runs (default 64)")
+    p.add_argument("--rerun", action="store_true", help="write recording.rrd in each run")
+    p.add_argument("--report", action="store_true", help="write report.png in each run")
+    p.set_defaults(func=_sweep)
+
     p = sub.add_parser("check", help="validate scenarios without running them")
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO")
     p.set_defaults(func=_check)
@@ -247,6 +348,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
     if not (value > 0.0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
     return value
 
 

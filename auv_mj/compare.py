@@ -19,6 +19,11 @@ reachable tilt of this coaxial wrist is alpha1 + alpha2 - 90 deg (45 deg by defa
 35 deg at alpha2 = 80 deg, 25 deg at 70 deg), which is what the turns need.
 
 ``benchmarks/survey_comparison.py`` runs it and writes ``comparison.md``.
+
+**Sweeps** (``auv-mj sweep``): :func:`parse_setting` reads ``KEY=V1,V2,...`` (a dotted
+scenario key and its values as TOML literals, bare words as strings),
+:func:`sweep_variants` makes one :class:`Variant` per point of the product of the
+settings, and :func:`metric_rows` tabulates chosen summary metrics of their runs.
 """
 
 from __future__ import annotations
@@ -36,7 +41,8 @@ from auv_mj.params import read_toml
 from auv_mj.scenario import Scenario, ScenarioError, scenario_from_dict
 
 __all__ = ["Variant", "SURVEY_VARIANTS", "COLUMNS", "merge", "load_variant",
-           "run_variants", "table", "markdown"]
+           "run_variants", "table", "markdown", "parse_setting", "sweep_variants",
+           "metric_rows", "SweepError"]
 
 
 @dataclass(frozen=True)
@@ -103,7 +109,10 @@ def load_variant(path: str | Path, variant: Variant, *, duration: float | None =
         auv_mj.scenario.ScenarioError: the patched table is not a valid scenario.
     """
     path = Path(path)
-    data = merge(read_toml(path, ScenarioError, "a scenario file"), variant.patch)
+    data = read_toml(path, ScenarioError, "a scenario file")
+    if isinstance(data.get("vehicle"), str):  # the shorthand vehicle = "auv": a table
+        data["vehicle"] = {"params": data["vehicle"]}
+    data = merge(data, variant.patch)
     data["name"] = f"{data.get('name', path.stem)}-{variant.name}"
     return scenario_from_dict(data, path, duration=duration, rerun=rerun, report=report)
 
@@ -176,3 +185,120 @@ def markdown(rows: list[dict[str, str]], variants=None) -> str:
         lines.append("")
         lines += [f"- `{v.name}`: {v.description}" for v in variants]
     return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------------------
+# Sweeps
+# --------------------------------------------------------------------------------------
+class SweepError(ValueError):
+    """A malformed ``--set`` or ``--metric`` (the message is one line)."""
+
+
+def _split_top(text: str) -> list[str]:
+    """Split on the commas that are outside brackets, braces and quotes."""
+    parts, depth, quote, start = [], 0, "", 0
+    for i, ch in enumerate(text):
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    parts.append(text[start:])
+    return [p.strip() for p in parts]
+
+
+def parse_setting(text: str) -> tuple[str, list[Any]]:
+    """``"controller.trim=false,true"`` -> ``("controller.trim", [False, True])``.
+
+    Each value is a TOML literal (``1.5``, ``true``, ``"axis"``, ``[0.3, 0, 0]``); a
+    bare word that is not one is taken as a string (``spin_mode=paper,axis``).
+
+    Raises:
+        SweepError: no ``=``, an empty key or value.
+    """
+    import tomllib
+
+    key, sep, values = text.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise SweepError(f"--set {text!r}: expected KEY=VALUE[,VALUE...] with a dotted"
+                         " scenario key, e.g. controller.trim=false,true")
+    out = []
+    for item in _split_top(values):
+        if not item:
+            raise SweepError(f"--set {text!r}: an empty value")
+        try:
+            out.append(tomllib.loads(f"v = {item}")["v"])
+        except tomllib.TOMLDecodeError:
+            out.append(item)
+    return key, out
+
+
+def _patch(key: str, value: Any) -> dict[str, Any]:
+    out: dict[str, Any] = value
+    for part in reversed(key.split(".")):
+        out = {part: out}
+    return out
+
+
+def _label(value: Any) -> str:
+    text = str(value).lower() if isinstance(value, bool) else str(value)
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in text).strip("_") or "v"
+
+
+def sweep_variants(settings: list[tuple[str, list[Any]]]) -> list[Variant]:
+    """One variant per point of the product of ``settings`` ((key, values) pairs), in
+    order (the last key varies fastest); named ``<key's last part>-<value>`` joined by
+    ``_``, numbered where two names would coincide."""
+    import itertools
+
+    keys = [k for k, _ in settings]
+    if len(set(keys)) != len(keys):
+        raise SweepError(f"--set: a key given twice ({', '.join(keys)})")
+    variants: list[Variant] = []
+    seen: dict[str, int] = {}
+    for point in itertools.product(*[vals for _, vals in settings]):
+        patch: dict[str, Any] = {}
+        for k, v in zip(keys, point):
+            patch = merge(patch, _patch(k, v))
+        name = "_".join(f"{k.split('.')[-1]}-{_label(v)}" for k, v in zip(keys, point))
+        name = name or "base"
+        seen[name] = seen.get(name, 0) + 1
+        if seen[name] > 1:
+            name = f"{name}-{seen[name]}"
+        desc = ", ".join(f"{k} = {v!r}" for k, v in zip(keys, point)) or "as the file"
+        variants.append(Variant(name, desc, patch))
+    return variants
+
+
+def metric_rows(folders: dict[str, Path], variants: list[Variant],
+                settings: list[tuple[str, list[Any]]], metrics: list[str]
+                ) -> list[dict[str, Any]]:
+    """One row per run: the swept values, the chosen metrics (from the summary's
+    ``metrics`` or ``guidance_metrics``; None where undefined) and the expectations'
+    outcome (``"ok"``, ``"FAILED k of n"``)."""
+    rows = []
+    for v in variants:
+        summary = json.loads((Path(folders[v.name]) / "summary.json").read_text("utf-8"))
+        row: dict[str, Any] = {"variant": v.name}
+        for key, _ in settings:
+            node: Any = v.patch
+            for part in key.split("."):
+                node = node[part]
+            row[key] = node
+        for name in metrics:
+            value = summary.get("metrics", {}).get(name,
+                                                   summary.get("guidance_metrics", {}).get(name))
+            row[name] = None if value is None or (isinstance(value, float)
+                                                  and not math.isfinite(value)) else value
+        exp = summary.get("expectations", [])
+        failed = sum(1 for e in exp if not e["passed"])
+        row["expectations"] = f"FAILED {failed} of {len(exp)}" if failed else "ok"
+        rows.append(row)
+    return rows
