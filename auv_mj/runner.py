@@ -1042,6 +1042,10 @@ class _Loop:
         self._group_total = float(self._group_mass.sum())
         self._prox = np.array([b[x] for x in N.WRIST_PROXIMAL])
         self._prox_mass = sim.model.body_mass[self._prox].copy()
+        self._group_mass_list = self._group_mass.tolist()
+        self._prox_mass_list = self._prox_mass.tolist()
+        self._gravity = sim.model.opt.gravity.tolist()
+        self._body_wrist = wk.R_BODY_WRIST.tolist()
         sid = mujoco.mjtObj.mjOBJ_SITE
         self._centre = mujoco.mj_name2id(sim.model, sid, N.WRIST_CENTRE)
         self._duct_site = mujoco.mj_name2id(sim.model, sid, N.DUCT_CENTRE)
@@ -1165,38 +1169,57 @@ class _Loop:
         """
         if not self.drive.load_feedforward:
             return None
+        # Plain floats throughout: a handful of 3-vectors, where numpy's per-call cost
+        # would be most of the time (this runs every control period).
         sim = self.sim
         m, d = sim.model, sim.data
-        O = d.site_xpos[self._centre]
-        g = m.opt.gravity.tolist()
+        O = d.site_xpos[self._centre].tolist()
+        g = self._gravity
         # sum of r x (m g) = (sum of m r) x g: one cross product for the whole group
-        moment = (self._group_mass @ d.xipos[self._group] - self._group_total * O).tolist()
-        tau = _cross(moment, g)
-        n = sim.thrust_axis_world()
+        mx = my = mz = 0.0
+        for mi, (x, y, z) in zip(self._group_mass_list, d.xipos[self._group].tolist()):
+            mx += mi * x
+            my += mi * y
+            mz += mi * z
+        M = self._group_total
+        tau = _cross([mx - M * O[0], my - M * O[1], mz - M * O[2]], g)
+        xm = d.xmat[self._platform_id]
+        n = [float(xm[2]), float(xm[5]), float(xm[8])]  # the duct axis (world)
         if self._duct_forces_on:
             res = self._res
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._duct_site, res, 0)
-            v = res[3:].copy()
+            v = res[3:].tolist()
             if self._current is not None:
-                v -= np.asarray(self._current.at(float(d.time), -float(O[2])))
-            F = ring_wing_force(self.coefficients, n.tolist(), v.tolist())
-            t_f = _cross((d.site_xpos[self._duct_site] - O).tolist(), F)
-            tau = [a + b for a, b in zip(tau, t_f)]
+                c = self._current.at(float(d.time), -O[2])
+                v = [v[0] - c[0], v[1] - c[1], v[2] - c[2]]
+            F = ring_wing_force(self.coefficients, n, v)
+            p = d.site_xpos[self._duct_site].tolist()
+            t_f = _cross([p[0] - O[0], p[1] - O[1], p[2] - O[2]], F)
+            tau = [tau[0] + t_f[0], tau[1] + t_f[1], tau[2] + t_f[2]]
         if self._duct_torque_on:
             _, Q, vx = self.duct_model.operating_point(n_rev, u)
-            w_abs = float(d.cvel[sim.body_ids[N.WRIST_PLATFORM]][:3] @ n)
-            q = duct_fin_torque(self.coefficients, Q, vx, w_abs)
-            tau = [a + q * b for a, b in zip(tau, n.tolist())]
-        R_wW = d.xmat[sim.body_ids[N.HULL]].reshape(3, 3) @ wk.R_BODY_WRIST
-        J = jacobian_fast(sim.wrist, sp.theta, sp.R)
-        joint = -(J.T @ (R_wW.T @ np.array(tau)))
-        u_axis = R_wW[:, 2].tolist()
-        rel = (d.xipos[self._prox] - O).tolist()
-        for i in range(3):  # the proximal links' weight about the actuator axis
-            t_i = _cross(rel[i], g)
-            joint[i] -= self._prox_mass[i] * (t_i[0] * u_axis[0] + t_i[1] * u_axis[1]
-                                              + t_i[2] * u_axis[2])
-        return joint
+            w = d.cvel[self._platform_id].tolist()
+            q = duct_fin_torque(self.coefficients, Q, vx, w[0] * n[0] + w[1] * n[1] + w[2] * n[2])
+            tau = [tau[0] + q * n[0], tau[1] + q * n[1], tau[2] + q * n[2]]
+        # tau in the wrist base frame W: R_wW^T tau, R_wW = R_hull R_BODY_WRIST
+        h = d.xmat[self._hull_id].tolist()
+        tb = [h[0] * tau[0] + h[3] * tau[1] + h[6] * tau[2],  # R_hull^T tau
+              h[1] * tau[0] + h[4] * tau[1] + h[7] * tau[2],
+              h[2] * tau[0] + h[5] * tau[1] + h[8] * tau[2]]
+        B = self._body_wrist  # R_BODY_WRIST, rows
+        tw = [B[0][k] * tb[0] + B[1][k] * tb[1] + B[2][k] * tb[2] for k in range(3)]
+        J = jacobian_fast(sim.wrist, sp.theta, sp.R).tolist()
+        # -J^T tw, and the proximal links' weight about the actuator axis u (world)
+        u_axis = [h[0] * B[0][2] + h[1] * B[1][2] + h[2] * B[2][2],
+                  h[3] * B[0][2] + h[4] * B[1][2] + h[5] * B[2][2],
+                  h[6] * B[0][2] + h[7] * B[1][2] + h[8] * B[2][2]]
+        joint = []
+        for i, (x, y, z) in enumerate(d.xipos[self._prox].tolist()):
+            t_i = _cross([x - O[0], y - O[1], z - O[2]], g)
+            joint.append(-(J[0][i] * tw[0] + J[1][i] * tw[1] + J[2][i] * tw[2])
+                         - self._prox_mass_list[i] * (t_i[0] * u_axis[0] + t_i[1] * u_axis[1]
+                                                      + t_i[2] * u_axis[2]))
+        return np.array(joint)
 
     # -- one period -----------------------------------------------------------------
     def control(self) -> None:
