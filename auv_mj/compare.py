@@ -248,8 +248,11 @@ def _patch(key: str, value: Any) -> dict[str, Any]:
 
 
 def _label(value: Any) -> str:
+    import re
+
     text = str(value).lower() if isinstance(value, bool) else str(value)
-    return "".join(c if c.isalnum() or c in "._-" else "_" for c in text).strip("_") or "v"
+    text = "".join(c if c.isalnum() or c in "._-" else "_" for c in text)
+    return re.sub("_+", "_", text).strip("_") or "v"
 
 
 def sweep_variants(settings: list[tuple[str, list[Any]]]) -> list[Variant]:

@@ -75,6 +75,7 @@ from auv_mj.planner import (
 from auv_mj.rotations import rot_x, rot_y, rot_z
 from auv_mj import guidance as gd
 from auv_mj.scenario import CHANNELS, Command, Scenario, Sine, dumps_toml, resolved_dict
+from auv_mj.sensors import SensorNoise, Sensors
 from auv_mj.servo import ServoGains, StribeckFriction, WristServo
 from auv_mj.sim import Simulator
 from auv_mj.trim import DuctTorqueModel, TrimController, TrimGains
@@ -884,6 +885,10 @@ class _Sampler:
         self.towed = scenario.tow is not None
         if self.towed:
             self.columns += [("tow_force_n", "tow")]
+        self.noisy = any(v > 0.0 for v in scenario.sensors.values())
+        if self.noisy:  # what the trim read (the guidance's readings are its own)
+            self.columns += [(c, "sensors") for c in ("meas_roll_deg", "meas_roll_rate_deg_s",
+                                                      "meas_u_m_s")]
 
     def current(self, t: float, depth: float) -> tuple[float, float, float]:
         env = self.env
@@ -967,6 +972,9 @@ class _Sampler:
             row.extend(self.guidance_row(loop))
         if self.towed:
             row.append(loop.tow_force)
+        if self.noisy:
+            r, p, u = loop.reading
+            row += [math.degrees(r), math.degrees(p), u]
         return row
 
     @staticmethod
@@ -1080,6 +1088,9 @@ class _Loop:
         self.ref_angles = wk.thrust_angles(R0)
         self.trim_out = None
         self.probe = gd.SimProbe(sim) if self.guided is not None else None
+        noise = SensorNoise(**scenario.sensors)
+        self.sensors = Sensors(noise, scenario.seed) if noise.any else None
+        self.reading = (0.0, 0.0, 0.0)  # what the trim read last (rad, rad/s, m/s)
         self.tow = scenario.tow
         self.tow_force = 0.0  # N, along the hull's heading
         self._tow_integral = 0.0  # m, of the speed error
@@ -1228,8 +1239,9 @@ class _Loop:
         t = float(sim.data.time)
         ms = self.mission
         if self.guided is not None and self.guided.due(t):
-            m = self.probe.measure()
-            self.mission_log.record(m, self.guided.update(m))
+            m = self.probe.measure()  # the truth: logged, and the metrics'
+            seen = m if self.sensors is None else self.sensors.navigation(m)
+            self.mission_log.record(m, self.guided.update(seen))
         # The wrist's channels at the mission time tm (the governor's, t - lag); the
         # screw's at t.
         tm = self.planner.mission_time(t)
@@ -1244,7 +1256,10 @@ class _Loop:
         self.spin = ms.advance_spin(tm) + self.trim_angle
         roll, p, n_rev, u = self.measure()
         if self.tow is not None:
-            self._pull(u)
+            self._pull(u)  # the carriage knows its speed
+        if self.sensors is not None:
+            roll, p, u = self.sensors.trim_reading(roll, p, u)
+        self.reading = (roll, p, u)
         if self.trim is not None:
             lead = self._spin_lead()
             # Steering first: while a wrist motor is near its current limit, or the

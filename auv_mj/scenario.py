@@ -323,6 +323,7 @@ class Scenario:
     guided: GuidedMission | None = None  # a [mission] type; then ``mission`` is ()
     guidance: GuidanceSpec = field(default_factory=GuidanceSpec)
     tow: TowSpec | None = None  # [tow]: the surge speed held by a towing carriage
+    sensors: dict[str, float] = field(default_factory=dict)  # [sensors]: SensorNoise
 
     @property
     def n_steps(self) -> int:
@@ -474,7 +475,7 @@ def _whole_steps(rate_hz: float, dt: float) -> bool:
 _TOP_KEYS = (
     "schema_version", "name", "description", "duration_s", "timestep_s", "seed",
     "clamped", "vehicle", "environment", "initial", "mission", "guidance", "controller",
-    "output", "expect", "tow",
+    "output", "expect", "tow", "sensors",
 )
 
 
@@ -992,6 +993,9 @@ def scenario_from_dict(
         output = dataclasses.replace(output, report=report)
     expect = _expectations(ctx, data, guided is not None)
     tow = _tow(ctx, data, clamped, guided is not None)
+    from auv_mj.sensors import SensorNoise
+
+    sensors = _dataclass_table(ctx, _table(ctx, data, "sensors"), "sensors", SensorNoise)
     return Scenario(
         path=path,
         name=name,
@@ -1011,6 +1015,7 @@ def scenario_from_dict(
         guided=guided,
         guidance=guidance,
         tow=tow,
+        sensors=sensors,
     )
 
 
@@ -1115,6 +1120,7 @@ def resolved_dict(s: Scenario) -> dict[str, Any]:
         },
         "initial": dataclasses.asdict(s.initial),
         **({"tow": dataclasses.asdict(s.tow)} if s.tow is not None else {}),
+        "sensors": dict(s.sensors),
         "mission": _mission_out(s),
         **({"guidance": dataclasses.asdict(s.guidance)} if s.guided is not None else {}),
         "controller": {
