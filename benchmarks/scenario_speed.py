@@ -1,0 +1,41 @@
+"""How fast each bundled scenario runs: simulated seconds per wall second.
+
+Runs every bundled scenario (or the ones named) for ``--duration`` simulated seconds
+with no recording and no report (the time series and summary are still computed, as
+in a run), best of ``--repeats``, and prints the real-time factor (simulated time over
+wall time; > 1 is faster than real time), the physics step and the control rate.
+
+Usage: ``python benchmarks/scenario_speed.py [NAME ...] [--duration 5] [--repeats 2]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from auv_mj.runner import simulate
+from auv_mj.scenario import bundled_scenarios, load_scenario
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", help="bundled scenario names (default: all)")
+    ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--repeats", type=int, default=2)
+    args = ap.parse_args()
+    files = [p for p in bundled_scenarios() if not args.names or p.stem in args.names]
+    print(f"{'scenario':24s} {'kind':7s} {'step ms':>7s} {'ctl Hz':>6s} {'x real time':>11s}")
+    for path in files:
+        sc = load_scenario(path, duration=args.duration, rerun=False, report=False)
+        best = float("inf")
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            simulate(sc)
+            best = min(best, time.perf_counter() - t0)
+        kind = "guided" if sc.guided is not None else ("bench" if sc.clamped else "timed")
+        print(f"{path.stem:24s} {kind:7s} {sc.timestep_s * 1e3:7.2f}"
+              f" {sc.controller.rate_hz:6.0f} {sc.duration_s / best:11.2f}")
+
+
+if __name__ == "__main__":
+    main()
