@@ -474,3 +474,33 @@ def test_the_chase_camera_frames_the_lit_vehicle():
         assert 0.01 < lit < 0.5
     finally:
         env.close()
+
+
+def test_observation_noise_is_seeded_white_noise_on_the_navigation_readings():
+    """``observation_noise``: the same episode (same seed, same actions) seen through a
+    DVL, gyros and an AHRS. The physics does not change (the wrist angles, read
+    exactly, are bit-identical); the noisy readings differ from the true ones by the
+    stated deviations (25 steps x 3 axes = 75 samples each: 25 % is about 3 standard
+    errors of a standard deviation) and are reproduced by the seed."""
+    from auv_mj.sensors import SensorNoise
+
+    noise = SensorNoise(attitude_deg=0.5, rate_deg_s=1.0, velocity_m_s=0.05)
+
+    def episode(noisy, seed=3):
+        env = make("hold_attitude", "high", seed=seed, time_limit=1.0,
+                   observation_noise=noise if noisy else None)
+        out = [env.reset().observation]
+        out += [env.step(a).observation for a in random_actions(env, 25)]
+        env.close()
+        return out
+
+    clean, noisy, again = episode(False), episode(True), episode(True)
+    for c, n, a in zip(clean, noisy, again):
+        np.testing.assert_array_equal(c["wrist_angles"], n["wrist_angles"])
+        for name in n:
+            np.testing.assert_array_equal(n[name], a[name])
+    dv = np.array([n["body_velocity"] - c["body_velocity"] for c, n in zip(clean, noisy)])
+    dr = np.array([n["roll_pitch"] - c["roll_pitch"] for c, n in zip(clean, noisy)])
+    assert np.std(dv[:, :3]) == pytest.approx(0.05, rel=0.25)
+    assert np.std(dv[:, 3:]) == pytest.approx(math.radians(1.0), rel=0.25)
+    assert np.std(dr) == pytest.approx(math.radians(0.5), rel=0.25)

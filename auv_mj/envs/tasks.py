@@ -22,6 +22,16 @@ motor_currents      (3,)   wrist motor armature currents (A)
 screw_speed         (1,)   screw drive shaft speed relative to the hull (rad/s)
 ==================  =====  =========================================================
 
+Observation noise: with ``observation_noise`` (a :class:`auv_mj.sensors.SensorNoise`)
+white Gaussian noise is added to ``body_velocity`` (its
+``velocity_m_s`` on [u v w], ``rate_deg_s`` on [p q r]) and ``roll_pitch``
+(``attitude_deg``), what a DVL, gyros and an AHRS would give; the wrist's encoders,
+currents and the screw tachometer stay exact (``depth_m`` is not used: the tasks'
+own depth observations are differences to targets). The physics, rewards and
+faults use the true state. The noise has its own generator, seeded from (a copy of)
+the task's ``random`` when the task is made, so a seed reproduces it and turning it on
+changes nothing else about an episode.
+
 Episode end. Besides the time limit and a task's own end (the last waypoint), an
 episode ends with discount 0 on a *wrist fault* (:meth:`AuvTask.check_fault`): the
 platform tilted more than ``fault_tilt`` beyond the edge of the region where every
@@ -48,6 +58,7 @@ from auv_mj import wrist as wk
 from auv_mj.environment import Current, HydroSwitches
 from auv_mj.environment import Environment as Water
 from auv_mj.envs.actuation import ACTION_MODES, ActionScales, make_drive
+from auv_mj.sensors import SensorNoise
 from auv_mj.servo import ServoGains
 
 __all__ = ["AuvTask", "CancelRoll", "HoldAttitude", "TrackWaypoints"]
@@ -101,6 +112,8 @@ class AuvTask(base.Task):
         fault_rate: largest allowed actuated joint rate (rad/s); twice the motors'
             no-load speed (24 V / K_w / i_r = 12 rad/s) by default.
         fault_closure: largest allowed loop-closure violation (m or rad).
+        observation_noise: noise on the vehicle observations (module docstring);
+            None for exact observations.
 
     Attributes:
         fault: why the episode ended early (None while it runs).
@@ -130,6 +143,7 @@ class AuvTask(base.Task):
         fault_tilt: float = 5.0 * _DEG,
         fault_rate: float = 24.0,
         fault_closure: float = 1e-3,
+        observation_noise: SensorNoise | None = None,
     ):
         if action_mode not in ACTION_MODES:
             raise ValueError(
@@ -159,6 +173,13 @@ class AuvTask(base.Task):
         self.fault_tilt = float(fault_tilt)
         self.fault_rate = float(fault_rate)
         self.fault_closure = float(fault_closure)
+        self.observation_noise = (observation_noise if observation_noise is not None
+                                  and observation_noise.any else None)
+        self._noise_random = None
+        if self.observation_noise is not None:
+            copy = np.random.RandomState()
+            copy.set_state(self.random.get_state())  # the task's own stream is untouched
+            self._noise_random = np.random.RandomState(copy.randint(2**31 - 1))
         self.fault: str | None = None
         self.control_timestep: float | None = None  # set by auv_mj.envs.Environment
         self.drive = None
@@ -294,6 +315,16 @@ class AuvTask(base.Task):
         obs["wrist_rates"] = physics.wrist_rates()
         obs["motor_currents"] = physics.motor_currents()
         obs["screw_speed"] = np.array([physics.screw_speed()])
+        noise = self.observation_noise
+        if noise is not None:
+            r = self._noise_random
+            lin, ang = noise.velocity_m_s, math.radians(noise.rate_deg_s)
+            att = math.radians(noise.attitude_deg)
+            if lin or ang:
+                obs["body_velocity"] = obs["body_velocity"] + r.normal(
+                    0.0, 1.0, 6) * np.array([lin, lin, lin, ang, ang, ang])
+            if att:
+                obs["roll_pitch"] = obs["roll_pitch"] + r.normal(0.0, att, 2)
         self.task_observation(physics, obs)
         return obs
 
