@@ -567,32 +567,21 @@ def write_report(out: str | Path, *, duration: float = 10.0, settle_s: float = 2
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda *_: None)
-    main: dict[str, CaseResult] = {}
     bases = ("bench", "free") if free else ("bench",)
-    for base in bases:
-        for case in CASES:
-            c = case.on(base)
-            r = run_case(c, duration=duration, settle_s=settle_s)
-            main[c.key] = r
-            say(f"{c.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
-    var_results = []
-    if variants:
-        for case in VARIANTS:
-            r = run_case(case.on("bench"), duration=duration, settle_s=settle_s)
-            var_results.append(r)
-            say(f"{r.case.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
-    spin_results = []
-    if variants:
-        for case in SPIN_CASES:
+
+    def run_all(cases) -> list[CaseResult]:
+        done = []
+        for case in cases:
             r = run_case(case, duration=duration, settle_s=settle_s)
-            spin_results.append(r)
+            done.append(r)
             say(f"{r.case.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
-    s4_results = []
-    if variants:
-        for case in S4_CASES:
-            r = run_case(case, duration=duration, settle_s=settle_s)
-            s4_results.append(r)
-            say(f"{r.case.key:22s} band {r.stats['band_deg']:.3f} deg  ({r.wall_s:.0f} s wall)")
+        return done
+
+    main: dict[str, CaseResult] = {
+        r.case.key: r for r in run_all([case.on(base) for base in bases for case in CASES])}
+    var_results = run_all([case.on("bench") for case in VARIANTS] if variants else [])
+    spin_results = run_all(SPIN_CASES if variants else [])
+    s4_results = run_all(S4_CASES if variants else [])
     roll_rows = roll_experiment(duration=roll_duration) if roll else []
     for r in roll_rows:
         say(f"roll {r['torque_model']:8s} {r['hull']:18s} trim {r['trim']!s:5s}"
