@@ -29,8 +29,11 @@ settings, and :func:`metric_rows` tabulates chosen summary metrics of their runs
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 import math
+import re
+import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
@@ -222,8 +225,6 @@ def parse_setting(text: str) -> tuple[str, list[Any]]:
     Raises:
         SweepError: no ``=``, an empty key or value.
     """
-    import tomllib
-
     key, sep, values = text.partition("=")
     key = key.strip()
     if not sep or not key or any(not part for part in key.split(".")):
@@ -248,8 +249,6 @@ def _patch(key: str, value: Any) -> dict[str, Any]:
 
 
 def _label(value: Any) -> str:
-    import re
-
     text = str(value).lower() if isinstance(value, bool) else str(value)
     text = "".join(c if c.isalnum() or c in "._-" else "_" for c in text)
     return re.sub("_+", "_", text).strip("_") or "v"
@@ -259,8 +258,6 @@ def sweep_variants(settings: list[tuple[str, list[Any]]]) -> list[Variant]:
     """One variant per point of the product of ``settings`` ((key, values) pairs), in
     order (the last key varies fastest); named ``<key's last part>-<value>`` joined by
     ``_``, numbered where two names would coincide."""
-    import itertools
-
     keys = [k for k, _ in settings]
     if len(set(keys)) != len(keys):
         raise SweepError(f"--set: a key given twice ({', '.join(keys)})")

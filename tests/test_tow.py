@@ -24,8 +24,8 @@ from auv_mj.runner import build_simulator, simulate
 from auv_mj.scenario import ScenarioError, scenario_from_dict
 
 
-def _towed(speed, duration, *, screw_rpm=0.0, switches=None, trim=False, name="straight_1000rpm"):
-    path = paths.scenarios_dir() / f"{name}.toml"
+def _towed(speed, duration, *, screw_rpm=0.0, switches=None):
+    path = paths.scenarios_dir() / "straight_1000rpm.toml"
     with path.open("rb") as fh:
         data = tomllib.load(fh)
     data["mission"] = {"command": [{"t": 0.0, "ramp_s": 2.0, "screw_rpm": screw_rpm}]}
@@ -33,7 +33,6 @@ def _towed(speed, duration, *, screw_rpm=0.0, switches=None, trim=False, name="s
     data["tow"] = {"speed_m_s": speed}
     if switches:
         data["environment"]["switches"] = switches
-    data.setdefault("controller", {})["trim"] = trim
     data["output"] = {"log_rate_hz": 50.0, "rerun": False, "report": False}
     data["expect"] = []
     return scenario_from_dict(data, path, duration=duration)
