@@ -69,8 +69,20 @@ __all__ = [
 
 ENV_DISABLE = "AUV_MJ_NO_NATIVE"
 SOURCE_DIR = Path(__file__).resolve().parent / "_hydro_c"
-_SOURCES = ("hydro.c", "dispatch.c", "friction.c", "layout.h")
-_COMPILED = ("hydro.c", "dispatch.c", "friction.c")
+# The compiled control loop (auv_mj/control/_c: the servo, the planner, the trim, the
+# command channels and the loop that runs them between physics steps) is built into the
+# same library: one libmujoco link, one cache entry, one load per process.
+CONTROL_DIR = Path(__file__).resolve().parents[1] / "control" / "_c"
+_SOURCE_DIRS = (SOURCE_DIR, CONTROL_DIR)
+
+
+def _sources(suffixes: tuple[str, ...]) -> list[Path]:
+    return sorted(p for folder in _SOURCE_DIRS for p in folder.iterdir()
+                  if p.suffix in suffixes and p.is_file())
+
+
+_SOURCES = tuple(_sources((".c", ".h")))  # hashed into the cache key
+_COMPILED = tuple(_sources((".c",)))
 # Measured by benchmarks/step_cost.py (RK4, 1 ms step, nv = 19); quoted in the warning.
 _SLOWDOWN = (
     "the Python hook costs about 150 us per call (about 0.6 ms per RK4 step, a real-time "
@@ -206,9 +218,9 @@ def _command(cc: str, mjlib: Path, output: Path) -> list[str]:
         # IEEE semantics, one rounding per operation, as in Python (no fused
         # multiply-adds, no fast-math): the results then match the Python hook's.
         "-ffp-contract=off", "-fno-fast-math",
-        "-I", str(include), "-I", str(SOURCE_DIR),
+        "-I", str(include), "-I", str(SOURCE_DIR), "-I", str(CONTROL_DIR),
         "-pthread",  # dispatch.c's lock
-        *(str(SOURCE_DIR / name) for name in _COMPILED),
+        *(str(path) for path in _COMPILED),
         "-o", str(output),
         # The exact file of the wheel; the rpath lets the loader find it by itself.
         str(mjlib), f"-Wl,-rpath,{mjlib.parent}",
@@ -223,8 +235,9 @@ def _build(cc: str, mjlib: Path, *, replace: bool = False) -> Path:
     With an unwritable cache the library lands in a fresh private folder (outside
     :func:`cache_dir`); :func:`library` removes that folder once it has loaded it."""
     digest = hashlib.sha256()
-    for name in _SOURCES:
-        digest.update((SOURCE_DIR / name).read_bytes())
+    for path in _SOURCES:
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
     key_cmd = _command(cc, mjlib, Path("OUT"))
     digest.update("\0".join([mujoco.__version__, str(mjlib), *key_cmd, sys.platform]).encode())
     suffix = ".dylib" if sys.platform == "darwin" else ".so"

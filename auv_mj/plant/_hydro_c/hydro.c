@@ -584,3 +584,42 @@ typedef struct {
 AUV_EXPORT void auv_hydro_bound(mjData* d, const auv_hydro_bound_t* b) {
   auv_hydro(b->m, d, b->prm, b->iprm, b->terms);
 }
+
+/* ------------------------------------------------------------------------------------
+ * The force model's kernels for the compiled control loop (hydro_kernels.h): the
+ * controllers' belief of the plant (the trim's duct torque model, the S_m load
+ * feed-forward) evaluates the very functions the hook uses, on the hook's packed
+ * coefficients.
+ * ------------------------------------------------------------------------------------ */
+AUV_EXPORT void auv_k_thrust_torque(const double* P, const int* I, double n, double va,
+                                    double rho, double* T, double* Q) {
+  thrust_torque(P, I, n, va, rho, T, Q);
+}
+
+AUV_EXPORT double auv_k_disk_axial_flow(double thrust, double va, double rho, double area) {
+  return disk_axial_flow(thrust, va, rho, area);
+}
+
+AUV_EXPORT double auv_k_duct_fin_torque(const double* P, const int* I, double screw_torque,
+                                        double axial_flow, double spin) {
+  return duct_fin_torque(P, I, screw_torque, axial_flow, spin);
+}
+
+AUV_EXPORT void auv_k_ring_wing_force(const double* P, const double n[3], const double vel[3],
+                                      double out[3]) {
+  ring_wing_force(P, n, vel, out);
+}
+
+/* Current.at(t, depth): (v + s depth) (1 + amplitude sin(2 pi t / period)); zero when
+ * the water is still. */
+AUV_EXPORT void auv_k_current(const double* P, const int* I, double t, double depth,
+                              double out[3]) {
+  if (I[I_STILL]) {
+    out[0] = out[1] = out[2] = 0.0;
+    return;
+  }
+  const double* vel = P + P_CUR_VEL;
+  const double* shear = P + P_CUR_SHEAR;
+  const double k = 1.0 + P[P_CUR_AMP] * sin(2.0 * AUV_PI * t / P[P_CUR_PERIOD]);
+  for (int i = 0; i < 3; i++) out[i] = (vel[i] + shear[i] * depth) * k;
+}
