@@ -346,6 +346,15 @@ def _route(model: mujoco.MjModel) -> str | None:
     return None if n == -2 else "python" if n == -1 else "native"
 
 
+def all_native(model: mujoco.MjModel) -> bool:
+    """Whether a step of ``model`` runs no Python hook: it has none, or the C
+    dispatcher serves all of them (so that compiled code may step it without entering
+    Python: the compiled closed loop, ``auv_mj/control/_c/loop.c``)."""
+    if not registered(model):
+        return True
+    return _route(model) == "native"
+
+
 def _set_dispatcher(kind: str | None) -> str | None:
     """Choose the dispatcher: "native", "python", or None (``AUV_MJ_HOOKS_DISPATCH``,
     else automatic). Applies now if installed, else at the next install; safe while

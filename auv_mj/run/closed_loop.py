@@ -14,6 +14,12 @@ when ``k % every == 0``, seeing the state at ``t_k``; one with ``after_step=True
 Between two task times the plant advances in one ``step(n)`` call (MuJoCo's step
 with ``nstep = n``, in :mod:`auv_mj.plant.simulator`), which is the same arithmetic as
 ``n`` single steps.
+
+A task marked ``inline`` is one the plant runs itself between the stops (a compiled
+controller: :class:`auv_mj.run.compiled.loop.CompiledLoop`'s plant runs the control
+period inside its ``step(n)``): the loop does not stop for it, and runs it only at the
+stops the other tasks make, in its place in the order, so that every due period runs
+exactly once and in the same order as without ``inline``.
 """
 
 from __future__ import annotations
@@ -33,15 +39,20 @@ class Task:
         run: called as ``run(k)`` with the step index ``k``; a task that returns True
             ends the loop there (before step ``k`` for a before-step task).
         after_step: run after step ``k`` instead of before it.
+        inline: the plant runs it inside ``step(n)`` at the due steps strictly
+            between two stops; the loop runs it at the stops (before-step tasks only).
     """
 
     every: int
     run: Callable[[int], object]
     after_step: bool = False
+    inline: bool = False
 
     def __post_init__(self):
         if int(self.every) != self.every or self.every < 1:
             raise ValueError(f"Task.every = {self.every!r}: expected a whole number >= 1")
+        if self.inline and self.after_step:
+            raise ValueError("Task: an inline task runs before the step (after_step=False)")
 
 
 class ClosedLoop:
@@ -70,7 +81,8 @@ class ClosedLoop:
         """The first step index after ``k`` at which the stepping must pause."""
         stop = n
         for t in self.before:  # due before step j: step up to j
-            stop = min(stop, (k // t.every + 1) * t.every)
+            if not t.inline:
+                stop = min(stop, (k // t.every + 1) * t.every)
         for t in self.after:  # due after step j (j >= k): step up to j + 1
             j = -(-k // t.every) * t.every
             stop = min(stop, j + 1)
