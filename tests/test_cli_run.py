@@ -14,7 +14,7 @@ import pytest
 
 from auv_mj.base import paths
 from auv_mj.cli import main
-from auv_mj.plant.simulator import Simulator
+from auv_mj.run.telemetry import _Sampler
 
 SMOKE = paths.scenarios_dir() / "smoke.toml"
 FAST = ["--duration", "0.1", "--no-rerun", "--no-report"]
@@ -59,25 +59,26 @@ def test_a_failed_expectation_exits_1_and_the_summary_says_which(tmp_path, capsy
 
 
 def test_a_run_that_raises_leaves_only_a_failed_folder(tmp_path, monkeypatch, capsys):
+    # fails mid-run, in the telemetry both loops (Python and compiled) go through
     calls = {"n": 0}
-    original = Simulator.step
+    original = _Sampler.row
 
-    def exploding_step(self, n=1):
+    def exploding_row(self, loop):
         calls["n"] += 1
-        if calls["n"] > 10:
-            raise RuntimeError("boom at step 11")
-        original(self, n)
+        if calls["n"] > 1:
+            raise RuntimeError("boom at row 2")
+        return original(self, loop)
 
-    monkeypatch.setattr(Simulator, "step", exploding_step)
+    monkeypatch.setattr(_Sampler, "row", exploding_row)
     out = tmp_path / "run"
     assert main(["run", str(_scenario(tmp_path)), "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "the run failed: RuntimeError: boom at step 11" in err
+    assert err.count("\n") == 1 and "the run failed: RuntimeError: boom at row 2" in err
     assert "Traceback" not in err
     failed = tmp_path / "run.failed"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.failed", "tiny.toml"]
     text = (failed / "error.txt").read_text()
-    assert text.startswith("RuntimeError: boom at step 11") and "Traceback" in text
+    assert text.startswith("RuntimeError: boom at row 2") and "Traceback" in text
     assert not (failed / "summary.json").exists()  # never looks complete
     assert (failed / "scenario.resolved.toml").exists()  # what was written before
 
@@ -182,23 +183,23 @@ def test_an_unstable_simulation_fails_the_run(tmp_path, capsys):
 _HELD = """
 import sys, time
 from pathlib import Path
-from auv_mj.plant.simulator import Simulator
+from auv_mj.run.telemetry import _Sampler
 
-go, original = Path(sys.argv[1]), Simulator.step
+go, original = Path(sys.argv[1]), _Sampler.row
 
-def step(self, n=1):
+def row(self, loop):  # held at its first row (either loop logs through here)
     while not go.exists():
         time.sleep(0.01)
-    original(self, n)
+    return original(self, loop)
 
-Simulator.step = step
+_Sampler.row = row
 from auv_mj.cli import main
 sys.exit(main(sys.argv[2:]))
 """
 
 
 def _held_run(tmp_path: Path, out: Path, go: Path) -> subprocess.Popen:
-    """Start ``auv-mj run tiny --out OUT`` held in its first step; return once its
+    """Start ``auv-mj run tiny --out OUT`` held at its first logged row; return once its
     partial folder exists (the run is under way)."""
     driver = tmp_path / "held.py"
     driver.write_text(_HELD)

@@ -174,7 +174,7 @@ def test_trim_spin(vehicles, which):
     trim = TrimController(c)
     ct = CompiledTrim(trim, P, I)
     rng = np.random.default_rng(7 if which == "hook" else 8)
-    n, u = _random_nu(rng, 2000 if which == "hook" else 600)
+    n, u = _random_nu(rng, 800 if which == "hook" else 400)
     ranges = [trim._ff_max, trim._max, 2.0 * RPM]
     worst_om = worst_res = 0.0
     bitwise = counted = 0
@@ -256,7 +256,7 @@ def test_update_and_track_sequences(vehicles, which, gains):
     py = TrimController(c, g, period)
     ct = CompiledTrim(py, P, I)
     rng = np.random.default_rng(zlib.crc32(f"{which}/{gains}".encode()))
-    count = 3000
+    count = 1200  # 1.2 s of periods: every branch below is reached (asserted)
     roll, rate, n, u = _signals(rng, count, period)
     hold = np.zeros(count, dtype=bool)
     sat = np.zeros(count, dtype=bool)

@@ -111,7 +111,6 @@ from auv_mj.base.frames import (
     as_rotation,
     cross,
     orientation,
-    rot_y,
     rot_z,
     thrust_angles,
     wrap_closed,
@@ -173,7 +172,24 @@ def from_tilt_torsion(a: float, psi: float, b: float) -> np.ndarray:
     Returns:
         The 3x3 rotation matrix.
     """
-    return rot_z(a) @ rot_y(psi) @ rot_z(b)
+    # rot_z(a) @ rot_y(psi) @ rot_z(b), each product summed in index order in scalar
+    # arithmetic: the compiled planner (auv_mj/control/_c/planner.c) repeats it to the
+    # bit, which numpy's matmul (BLAS: rounding that depends on the build and the CPU)
+    # would not allow.
+    ca, sa = math.cos(a), math.sin(a)
+    cp, sp = math.cos(psi), math.sin(psi)
+    cb, sb = math.cos(b), math.sin(b)
+    za = ((ca, -sa, 0.0), (sa, ca, 0.0), (0.0, 0.0, 1.0))
+    yp = ((cp, 0.0, sp), (0.0, 1.0, 0.0), (-sp, 0.0, cp))
+    zb = ((cb, -sb, 0.0), (sb, cb, 0.0), (0.0, 0.0, 1.0))
+    return np.array(_mat3(_mat3(za, yp), zb))
+
+
+def _mat3(A, B) -> list[list[float]]:
+    """A @ B for 3x3 nested sequences of floats, c_ij = a_i0 b_0j + a_i1 b_1j + a_i2 b_2j
+    left to right."""
+    return [[A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j] for j in range(3)]
+            for i in range(3)]
 
 
 def tilt_torsion(R) -> tuple[float, float, float]:

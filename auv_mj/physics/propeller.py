@@ -514,6 +514,7 @@ class BSeriesScrew:
     _kt_poly: tuple = field(init=False, repr=False, compare=False)
     _kq_poly: tuple = field(init=False, repr=False, compare=False)
     _fq_matrix: np.ndarray = field(init=False, repr=False, compare=False)
+    _fq_terms: tuple = field(init=False, repr=False, compare=False)
     _beta_max: float = field(init=False, repr=False, compare=False)
     _s0: tuple = field(init=False, repr=False, compare=False)
     _d1: tuple = field(init=False, repr=False, compare=False)
@@ -576,6 +577,10 @@ class BSeriesScrew:
         s0 = (float(b0[0] / f0[0]), float(b0[1] / f0[1]))
         d1 = (float(b1[0] - s0[0] * f1[0]), float(b1[1] - s0[1] * f1[1]))
         object.__setattr__(self, "_fq_matrix", m)
+        # (Re, Im) of both rows, per harmonic, for the scalar series of _outer_star
+        object.__setattr__(self, "_fq_terms", tuple(
+            (k, float(m[0, k].real), float(m[0, k].imag), float(m[1, k].real),
+             float(m[1, k].imag)) for k in range(m.shape[1])))
         object.__setattr__(self, "_beta_max", beta_max)
         object.__setattr__(self, "_s0", s0)
         object.__setattr__(self, "_d1", d1)
@@ -604,7 +609,16 @@ class BSeriesScrew:
     # -- outside the first quadrant ----------------------------------------------------
     def _outer_star(self, beta: float) -> tuple[float, float]:
         """Blended (CT*, CQ*) at beta in [0, 2 pi) outside quadrant 1."""
-        ct4, cq4 = (self._fq_matrix @ _fq_basis(beta)).real
+        # F_4Q = Re(sum_k M_k exp(i k beta)) summed term by term in harmonic order, in
+        # scalar arithmetic: the compiled hook and the compiled controllers
+        # (_hydro_c/hydro.c outer_star) repeat this sum to the bit, which a complex
+        # matrix product through BLAS would not allow.
+        ct4 = cq4 = 0.0
+        for k, ct_re, ct_im, cq_re, cq_im in self._fq_terms:
+            arg = k * beta
+            c, s = math.cos(arg), math.sin(arg)
+            ct4 += ct_re * c - ct_im * s
+            cq4 += cq_re * c - cq_im * s
         ct = self._s0[0] * ct4
         cq = self._s0[1] * cq4
         if self._beta_max <= beta < _HALF_PI:

@@ -64,20 +64,29 @@ class Health:
         self._wrist = columns.index("closure_wrist_rad")
         self._drive = columns.index("closure_drive_rad")
 
-    def after_steps(self, steps: int) -> None:
-        """After ``steps`` physics steps: the solver check (on the last step's data)."""
+    def after_steps(self, steps: int, frozen: int | None = None) -> None:
+        """After ``steps`` physics steps: the solver check.
+
+        Args:
+            steps: the steps taken since the last call.
+            frozen: the number of consecutive steps up to now in which the solver made
+                no iteration, when the stepper counted them step by step (the compiled
+                loop does); otherwise the last step's data decides for the whole batch.
+        """
         d = self.sim.data
-        if d.nefc > 0 and int(d.solver_niter[0]) == 0:
+        if frozen is not None:
+            self._frozen = int(frozen)
+        elif d.nefc > 0 and int(d.solver_niter[0]) == 0:
             self._frozen += steps
-            if self._frozen >= FROZEN_STEPS:
-                m = self.sim.model
-                raise UnphysicalState(
-                    f"the constraint solver made no iteration for {self._frozen} steps"
-                    f" (t = {d.time:.6g} s): nothing can move (the model's mean inertia"
-                    f" is {m.stat.meaninertia:.3g}; a vehicle parameter is probably far"
-                    " out of scale)")
         else:
             self._frozen = 0
+        if self._frozen >= FROZEN_STEPS:
+            m = self.sim.model
+            raise UnphysicalState(
+                f"the constraint solver made no iteration for {self._frozen} steps"
+                f" (t = {d.time:.6g} s): nothing can move (the model's mean inertia"
+                f" is {m.stat.meaninertia:.3g}; a vehicle parameter is probably far"
+                " out of scale)")
 
     def check_row(self, row: list[float]) -> None:
         """A logged row's attitude and loop closures."""

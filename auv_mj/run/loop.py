@@ -1,4 +1,7 @@
-""""""
+"""The scenario's control stack and run: :class:`_Loop` (the control period: command
+channels, trim, planner, drive, towing carriage, guidance) and :func:`simulate`, which
+steps it in a :class:`auv_mj.run.closed_loop.ClosedLoop`, in Python or compiled
+(:mod:`auv_mj.run.compiled.loop`)."""
 
 from __future__ import annotations
 
@@ -25,6 +28,7 @@ from auv_mj.physics.forces import PlantCoefficients, duct_fin_torque, ring_wing_
 from auv_mj.physics.water import Environment
 from auv_mj.plant import hooks
 from auv_mj.plant.friction import StribeckFriction
+from auv_mj.plant.native import NativeUnavailable
 from auv_mj.plant.simulator import Simulator
 from auv_mj.run.closed_loop import ClosedLoop, Task
 from auv_mj.run.flight import SimProbe
@@ -35,6 +39,7 @@ from auv_mj.run.schema import Scenario
 from auv_mj.run.telemetry import Simulation, _Sampler
 
 _WRIST_BODY = frames.R_BODY_WRIST.T  # hull^T platform @ this = the platform in the hull frame
+_WRIST_BODY_ROWS = _WRIST_BODY.tolist()
 
 
 def build_guidance(sim: Simulator, scenario: Scenario) -> gd.GuidedChannels:
@@ -285,7 +290,7 @@ class _Loop:
         if self._current is not None:
             depth = -float(d.xpos[sim.body_ids[N.HULL]][2])
             v = v - np.asarray(self._current.at(float(d.time), depth))
-        u = float(R[:, 0] @ v)
+        u = float(R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2])  # R[:, 0] @ v
         n_rev = float(d.qvel[self._shaft]) / (2.0 * math.pi)
         return roll, p, n_rev, u
 
@@ -429,7 +434,10 @@ class _Loop:
         hx, hy = float(R[0, 0]), float(R[1, 0])
         norm = math.hypot(hx, hy) or 1.0
         f = [F * hx / norm, F * hy / norm, 0.0]
-        cb = (d.xpos[hull] + R @ self._cob - d.xipos[hull]).tolist()
+        # d.xpos + R @ cob - d.xipos, summed in index order (as the compiled loop)
+        cob, pos, com = self._cob, d.xpos[hull], d.xipos[hull]
+        cb = [float(pos[i] + (R[i, 0] * cob[0] + R[i, 1] * cob[1] + R[i, 2] * cob[2]) - com[i])
+              for i in range(3)]
         d.xfrc_applied[hull, :3] = f
         d.xfrc_applied[hull, 3:] = cross(cb, f)
 
@@ -445,8 +453,15 @@ class _Loop:
         if self.planner.spin_mode != "axis":
             return 0.0
         xmat = self.sim.data.xmat
-        R_b = xmat[self._hull_id].reshape(3, 3).T @ xmat[self._platform_id].reshape(3, 3)
-        measured = frames.thrust_angles_body(R_b @ _WRIST_BODY)[2]
+        # hull^T platform _WRIST_BODY, each product summed in index order (numpy's 3x3
+        # matmul goes through BLAS, whose rounding the compiled loop could not repeat)
+        h, p = xmat[self._hull_id].tolist(), xmat[self._platform_id].tolist()
+        R_b = [[h[i] * p[j] + h[3 + i] * p[3 + j] + h[6 + i] * p[6 + j] for j in range(3)]
+               for i in range(3)]
+        W = _WRIST_BODY_ROWS
+        M = [[R_b[i][0] * W[0][j] + R_b[i][1] * W[1][j] + R_b[i][2] * W[2][j]
+              for j in range(3)] for i in range(3)]
+        measured = frames.thrust_angles_body(np.array(M))[2]
         e = math.remainder(self.spin - measured, 2.0 * math.pi)
         bound = self._max_lead
         if abs(e) <= bound:
@@ -459,8 +474,9 @@ class _Loop:
     def duct_rate(self) -> float:
         """The duct's measured spin rate relative to the hull about its axis (rad/s)."""
         d = self.sim.data
-        w_rel = d.cvel[self._platform_id][:3] - d.cvel[self._hull_id][:3]
-        return float(w_rel @ d.xmat[self._platform_id].reshape(3, 3)[:, 2])
+        wp, wh = d.cvel[self._platform_id], d.cvel[self._hull_id]
+        x = d.xmat[self._platform_id]
+        return float((wp[0] - wh[0]) * x[2] + (wp[1] - wh[1]) * x[5] + (wp[2] - wh[2]) * x[8])
 
     @property
     def theta_ref(self) -> np.ndarray:
@@ -491,6 +507,7 @@ def simulate(
     recorder=None,
     progress: Callable[[float, float], None] | None = None,
     simulator: Simulator | None = None,
+    compiled: bool | None = None,
 ) -> Simulation:
     """Run the scenario's loop and return the logged time series.
 
@@ -500,10 +517,20 @@ def simulate(
             ``capture(sim, row, columns)``); None records nothing.
         progress: called as ``progress(fraction, t)`` now and then.
         simulator: a simulator from :func:`build_simulator` (one is built if None).
+        compiled: run the control period in compiled code
+            (:class:`auv_mj.run.compiled.loop.CompiledLoop`, the same results as the
+            Python loop to 1e-9): None (default) when the scenario allows it
+            (:func:`auv_mj.run.compiled.loop.supported`), True to require it (raises
+            :class:`auv_mj.plant.native.NativeUnavailable` when it cannot), False for
+            the Python loop.
     """
     sim = simulator or build_simulator(scenario)
+    fast = None
     try:
         loop = _Loop(sim, scenario)
+        fast = _compiled_loop(loop, scenario, compiled)
+        if fast is not None:
+            loop = fast
         sampler = _Sampler(sim, scenario)
         names = [c for c, _ in sampler.columns]
         n_steps = scenario.n_steps
@@ -552,15 +579,20 @@ def simulate(
                     f"MuJoCo found the simulation unstable (NaN, Inf or huge values in"
                     f" qpos/qvel/qacc) by step {k} (t = {k * sim.timestep:.6g} s)"
                 )
-            health.after_steps(k - reached)
+            health.after_steps(k - reached,
+                               None if fast is None else int(fast.state.frozen_steps))
             reached = k
 
-        tasks = [Task(k_ctrl, control), Task(k_log, lambda k: sample())]
+        tasks = [Task(k_ctrl, control, inline=fast is not None), Task(k_log, lambda k: sample())]
+        if fast is not None and fast.guidance_every is not None:
+            # stop for the guidance (Python), which runs first in the control period
+            tasks.insert(0, Task(fast.guidance_every, lambda k: None))
         if progress is not None:
             tasks.append(Task(report_every, lambda k: progress((k + 1) / n_steps, sim.time),
                               after_step=True))
         start = time.perf_counter()
-        ClosedLoop(sim, tasks, on_batch=check).run(n_steps)
+        plant = sim if fast is None else fast.plant()
+        ClosedLoop(plant, tasks, on_batch=check).run(n_steps)
         if stopped_at is None and n_steps % k_log == 0:
             sample()  # the final state, at t = duration
         loop_wall = time.perf_counter() - start
@@ -579,5 +611,22 @@ def simulate(
             stopped_at_s=stopped_at,
         )
     finally:
+        if fast is not None:
+            fast.close()
         if simulator is None:
             sim.close()
+
+
+def _compiled_loop(loop: _Loop, scenario: Scenario, compiled: bool | None):
+    """The compiled twin of ``loop`` (:mod:`auv_mj.run.compiled.loop`), or None for the
+    Python loop (``compiled`` False, or None and the scenario does not allow it)."""
+    if compiled is False:
+        return None
+    from auv_mj.run.compiled.loop import CompiledLoop, supported
+
+    reason = supported(loop.sim, scenario)
+    if reason is not None:
+        if compiled:
+            raise NativeUnavailable(f"the compiled loop cannot run this scenario: {reason}")
+        return None
+    return CompiledLoop(loop, scenario)

@@ -60,6 +60,8 @@ enum {
   C_N_QUANTUM, C_U_QUANTUM, AUV_TRIM_NCFG
 };
 
+#define TRIM_MEMO 256 /* memo slots (a few hundred keys cover a run's speeds) */
+
 /* _illinois's defaults */
 #define ILLINOIS_TOL 1e-9
 #define ILLINOIS_MAX_ITER 60
@@ -73,6 +75,16 @@ struct auv_trim {
   double integral_before; /* the integral before this period's integration (track) */
   double spin_rate;       /* rad/s, the output filter's state */
   auv_trim_out_t last;
+  /* The controller's memo of trim_spin (Python's LRU cache, direct-mapped): pure
+   * memoization of a function of the quantized key, so the results are the same
+   * with or without it. Only auv_trim_update uses it (the auv_duct_* read-outs stay
+   * const and recompute). */
+  struct {
+    long long kn, ku;
+    double max_spin;
+    double out[3];
+    int valid;
+  } memo[TRIM_MEMO];
 };
 
 /* ---- DuctTorqueModel ------------------------------------------------------------- */
@@ -182,12 +194,41 @@ static void trim_spin(const auv_trim_t* t, double n_rev, double u, double max_sp
   scan(t, Q, vx, max_spin, out);
 }
 
+/* trim_spin through the controller's memo (keyed by the quantized n and u and the
+ * range; keys too large for an integer go straight to trim_spin). */
+static void trim_spin_memo(auv_trim_t* t, double n_rev, double u, double max_spin,
+                           double out[3]) {
+  const double kn = nearbyint(n_rev / t->cfg[C_N_QUANTUM]);
+  const double ku = nearbyint(u / t->cfg[C_U_QUANTUM]);
+  if (!(fabs(kn) < 1e15 && fabs(ku) < 1e15)) { /* NaN too */
+    trim_spin(t, n_rev, u, max_spin, out);
+    return;
+  }
+  const long long a = (long long)kn, b = (long long)ku;
+  const unsigned long long h = ((unsigned long long)a * 1000003ULL) ^ (unsigned long long)b;
+  __typeof__(t->memo[0])* e = &t->memo[h % TRIM_MEMO];
+  if (e->valid && e->kn == a && e->ku == b && e->max_spin == max_spin) {
+    out[0] = e->out[0];
+    out[1] = e->out[1];
+    out[2] = e->out[2];
+    return;
+  }
+  trim_spin(t, n_rev, u, max_spin, out);
+  e->kn = a;
+  e->ku = b;
+  e->max_spin = max_spin;
+  e->out[0] = out[0];
+  e->out[1] = out[1];
+  e->out[2] = out[2];
+  e->valid = 1;
+}
+
 /* ---- TrimController ------------------------------------------------------------- */
 
 AUV_EXPORT auv_trim_t* auv_trim_new(const double* cfg, int ncfg, const double* P,
                                     const int* I) {
   if (ncfg != AUV_TRIM_NCFG || cfg == NULL || P == NULL || I == NULL) return NULL;
-  auv_trim_t* t = malloc(sizeof *t);
+  auv_trim_t* t = calloc(1, sizeof *t); /* (the memo starts empty) */
   if (t == NULL) return NULL;
   for (int i = 0; i < AUV_TRIM_NCFG; i++) t->cfg[i] = cfg[i];
   t->P = P;
@@ -216,7 +257,7 @@ AUV_EXPORT void auv_trim_update(auv_trim_t* t, double roll, double roll_rate, do
   int ff_sat = 0;
   if (g[C_FEEDFORWARD] != 0.0) {
     double r[3];
-    trim_spin(t, n_rev, u, g[C_FF_MAX], r);
+    trim_spin_memo(t, n_rev, u, g[C_FF_MAX], r);
     ff = r[0];
     residual = r[1];
     ff_sat = r[2] != 0.0;
