@@ -187,9 +187,15 @@ def cross(a, b) -> list[float]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle between two unit vectors (deg), accurate for small angles."""
-    return math.degrees(math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b)))
+def angle_deg(a, b) -> float:
+    """Angle between two unit vectors (deg), accurate for small angles: atan2 of
+    |a x b| and a . b (scalar arithmetic: a numpy cross product costs ~30 us, and the
+    time series computes this twice per row)."""
+    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
+    bx, by, bz = float(b[0]), float(b[1]), float(b[2])
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    return math.degrees(math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz),
+                                   ax * bx + ay * by + az * bz))
 
 
 # ----------------------------------------------------------------------------------

@@ -106,6 +106,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from auv_mj.base.frames import cross
 from auv_mj.base.validate import check_number
 from auv_mj.kinematics import wrist as wk
 from auv_mj.kinematics.errors import UnreachableError
@@ -665,21 +666,29 @@ class AxisPlaneError:
 
     def __call__(self, n_ref, n_ref_rate, n) -> tuple[float, float]:
         """(e_perp, e_along) in deg for the commanded axis, its rate and the actual axis."""
-        n_ref = np.asarray(n_ref, dtype=float)
-        rate = np.asarray(n_ref_rate, dtype=float)
-        n = np.asarray(n, dtype=float)
-        tangent = rate - (rate @ n_ref) * n_ref
-        speed = float(np.linalg.norm(tangent))
+        # Scalar arithmetic on 3-vectors (numpy's cross and norm cost tens of us each;
+        # this runs once per logged row).
+        r = [float(x) for x in n_ref]
+        w = [float(x) for x in n_ref_rate]
+        n = [float(x) for x in n]
+        along_r = _dot(w, r)
+        tangent = [w[i] - along_r * r[i] for i in range(3)]
+        speed = math.sqrt(_dot(tangent, tangent))
         if speed > self.rest_rate:
-            m = np.cross(n_ref, tangent / speed)
-            if self.normal is not None and float(m @ self.normal) < 0.0:
-                m = -m
-            self.normal = m
+            m = cross(r, [x / speed for x in tangent])
+            if self.normal is not None and _dot(m, self.normal) < 0.0:
+                m = [-x for x in m]
+            self.normal = np.array(m)
         if self.normal is None:
-            c = float(np.clip(n @ n_ref, -1.0, 1.0))
-            return math.degrees(math.atan2(float(np.linalg.norm(np.cross(n_ref, n))), c)), 0.0
-        m = self.normal
-        t = np.cross(m, n_ref)
-        perp = math.degrees(math.asin(float(np.clip(n @ m, -1.0, 1.0))))
-        along = math.degrees(math.atan2(float(n @ t), float(n @ n_ref)))
+            c = min(max(_dot(n, r), -1.0), 1.0)
+            k = cross(r, n)
+            return math.degrees(math.atan2(math.sqrt(_dot(k, k)), c)), 0.0
+        m = self.normal.tolist()
+        t = cross(m, r)
+        perp = math.degrees(math.asin(min(max(_dot(n, m), -1.0), 1.0)))
+        along = math.degrees(math.atan2(_dot(n, t), _dot(n, r)))
         return perp, along
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
