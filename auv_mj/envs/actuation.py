@@ -179,8 +179,11 @@ class ThrustVectorDrive(_Drive):
     names = _HIGH_NAMES
 
     def __init__(self, physics, *, scales: ActionScales | None = None,
-                 gains: ServoGains | None = None, screw_channel: bool = True):
+                 gains: ServoGains | None = None, screw_channel: bool = True,
+                 compiled: bool | None = None):
         super().__init__(physics, screw_channel=screw_channel)
+        self.compiled = compiled
+        self._compiled = None  # the CompiledRamp, made at the first substeps
         self.scales = scales or ActionScales()
         self.wrist = physics.geometry.wrist
         sp = physics.params.servo
@@ -205,7 +208,9 @@ class ThrustVectorDrive(_Drive):
         pan, tilt, _ = physics.thrust_angles()
         self._command = (float(pan), float(tilt), self.spin)  # thrust angles reached (rad)
         self.saturated = False
-        physics.set_substep_callback(self._before_substep)
+        if self._compiled is not None:
+            self._compiled.reset()
+        physics.set_substep_callback(_Substeps(self))
 
     def command(self, physics, action, period: float) -> np.ndarray:
         """Set the references for the control step [t, t + period] from ``action``."""
@@ -257,12 +262,56 @@ class ThrustVectorDrive(_Drive):
         theta, rate = self.reference(float(physics.data.ptr.time))
         self.servo.apply(theta, rate)
 
+    def _compiled_ramp(self, physics):
+        """The compiled substeps (:class:`auv_mj.run.compiled.ramp.CompiledRamp`), made
+        once; None when ``compiled`` is False or (``compiled`` None) they cannot run."""
+        if self._compiled is None and self.compiled is not False:
+            from auv_mj.plant.native import NativeUnavailable, disabled
+            from auv_mj.run.compiled.ramp import CompiledRamp
+
+            try:
+                if disabled():
+                    raise NativeUnavailable("AUV_MJ_NO_NATIVE is set")
+                self._compiled = CompiledRamp(self, physics.sim)
+            except NativeUnavailable:
+                if self.compiled:
+                    raise
+                self.compiled = False
+        return self._compiled
+
+
+class _Substeps:
+    """:class:`ThrustVectorDrive`'s substep callback for :meth:`Physics.step`: the
+    Python reference (``__call__``, before each substep) and its compiled twin
+    (:meth:`run`, all the substeps of a control step in one foreign call, the same to
+    the bit: ``tests/test_compiled_envs.py``)."""
+
+    def __init__(self, drive: ThrustVectorDrive):
+        self.drive = drive
+
+    def __call__(self, physics) -> None:
+        self.drive._before_substep(physics)
+
+    def run(self, physics, nstep: int) -> bool:
+        """Advance ``nstep`` substeps compiled; False (nothing done) when the drive has
+        no compiled twin, and the caller steps with :meth:`__call__`."""
+        ramp = self.drive._compiled_ramp(physics)
+        if ramp is None:
+            return False
+        ramp.sync(self.drive)
+        ramp.run(nstep)
+        return True
+
 
 def make_drive(mode: str, physics, *, scales: ActionScales | None = None,
-               gains: ServoGains | None = None, screw_channel: bool = True) -> _Drive:
-    """The drive of action mode ``mode`` (``"high"`` or ``"low"``)."""
+               gains: ServoGains | None = None, screw_channel: bool = True,
+               compiled: bool | None = None) -> _Drive:
+    """The drive of action mode ``mode`` (``"high"`` or ``"low"``); ``compiled``: the
+    high-level drive's substeps in C (None: when they can run; True: required; False:
+    Python)."""
     if mode == "high":
-        return ThrustVectorDrive(physics, scales=scales, gains=gains, screw_channel=screw_channel)
+        return ThrustVectorDrive(physics, scales=scales, gains=gains,
+                                 screw_channel=screw_channel, compiled=compiled)
     if mode == "low":
         if scales is not None or gains is not None:
             raise ValueError("action_mode 'low' takes no action scales or servo gains")

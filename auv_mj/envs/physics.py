@@ -249,7 +249,8 @@ class Physics(dm_mujoco.Physics):
         with self.check_invalid_state():
             if callback is None:
                 sim.step(nstep)
-            else:
+            elif not (hasattr(callback, "run") and callback.run(self, nstep)):
+                # (a callback with a compiled twin, run(physics, nstep), steps itself)
                 ClosedLoop(sim, [Task(1, lambda k: callback(self))]).run(nstep)
             sim.refresh()
 

@@ -110,6 +110,10 @@ class AuvTask(base.Task):
         fault_closure: largest allowed loop-closure violation (m or rad).
         observation_noise: noise on the vehicle observations (module docstring);
             None for exact observations.
+        compiled: run the high-level drive's substeps (the reference ramp and the
+            wrist servo) in compiled code, the same to the bit
+            (:class:`auv_mj.run.compiled.ramp.CompiledRamp`): None (default) when
+            they can run, True to require it, False for Python.
 
     Attributes:
         fault: why the episode ended early (None while it runs).
@@ -140,6 +144,7 @@ class AuvTask(base.Task):
         fault_rate: float = 24.0,
         fault_closure: float = 1e-3,
         observation_noise: SensorNoise | None = None,
+        compiled: bool | None = None,
     ):
         if action_mode not in ACTION_MODES:
             raise ValueError(
@@ -155,6 +160,7 @@ class AuvTask(base.Task):
                 raise ValueError(f"{name} = {rng!r}: expected (low, high) with low <= high")
         super().__init__(random=random)
         self.action_mode = action_mode
+        self.compiled = compiled
         self.action_scales = action_scales
         self.servo_gains = servo_gains
         self.hydro_switches = hydro_switches or HydroSwitches()
@@ -205,6 +211,7 @@ class AuvTask(base.Task):
             self.drive = make_drive(
                 self.action_mode, physics, scales=self.action_scales,
                 gains=self.servo_gains, screw_channel=self.SCREW_ACTION,
+                **({"compiled": self.compiled} if self.action_mode == "high" else {}),
             )
             self._drive_physics = physics
         return self.drive
