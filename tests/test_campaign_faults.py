@@ -99,8 +99,9 @@ def test_a_worker_killed_mid_run_has_its_run_retried_and_nothing_is_lost(tmp_pat
 
 
 def test_sigterm_stops_the_campaign_and_its_workers_and_a_rerun_resumes(tmp_path, capsys):
-    # runs: 0000 0.2 s, 0001 3 s, 0002 0.2 s, 0003 3 s (simulated)
-    path = _file(tmp_path, "\"controller.trim\" = [false, true]\nduration_s = [0.2, 3.0]\n")
+    # runs: 0000 0.2 s, 0001 20 s, 0002 0.2 s, 0003 20 s (simulated; 0001 must still be
+    # under way when the signal comes, seconds of wall time with the compiled loop)
+    path = _file(tmp_path, "\"controller.trim\" = [false, true]\nduration_s = [0.2, 20.0]\n")
     out = tmp_path / "out"
     proc = subprocess.Popen([*AUV, "campaign", str(path), "--out", str(out), "--workers", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
