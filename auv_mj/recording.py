@@ -28,8 +28,10 @@ unit: depth (m) and heading (deg) against their targets, roll and pitch (deg), s
 loop-closure errors (rad); every other signal is in the entity tree.
 
 One timeline, ``sim_time`` (a duration, seconds). Everything time-varying is sent
-columnar with ``send_columns`` when the run ends; during the run the recorder only
-copies the body poses at the log rate, which is what keeps its overhead small.
+columnar with ``send_columns``, a block of samples at a time while the run goes (the
+recorder copies the body poses and the row at the log rate, which is what keeps its
+overhead small, and holds one block: its memory does not grow with the run); the
+track, the planned path and the blueprint when it ends.
 """
 
 from __future__ import annotations
@@ -41,8 +43,8 @@ import numpy as np
 from auv_mj.base.units import RPM
 from auv_mj.model import names as N
 
-__all__ = ["RerunRecorder", "APPLICATION_ID", "THRUST_ARROW_M", "CURRENT_ARROW_LIFT_M",
-           "DERIVED_PLOTS", "PLOT_VIEWS", "default_blueprint", "entity_paths"]
+__all__ = ["APPLICATION_ID", "CURRENT_ARROW_LIFT_M", "DERIVED_PLOTS", "PLOT_VIEWS",
+           "THRUST_ARROW_M", "RerunRecorder", "default_blueprint", "entity_paths"]
 
 APPLICATION_ID = "auv_mj"
 THRUST_ARROW_M = 0.6  # m, thrust arrow length at drive.max_speed_rpm
@@ -115,56 +117,119 @@ def entity_paths(bodies, columns: dict[str, str], *, planned: bool = False) -> l
 
 
 class RerunRecorder:
-    """Collects body poses during a run and writes the ``.rrd`` at the end.
+    """Streams a run into a rerun recording (``.rrd``) as it goes, in bounded memory.
+
+    The recorder keeps :attr:`BLOCK` samples (the body poses and the time-series row
+    of each, about 7 MB) and sends them, columnar, a block at a time: the file grows
+    with the run and the recorder does not. (rerun's file sink keeps an index entry
+    per chunk sent, for the file's footer: measured at about 0.6 kB, so with one chunk
+    per entity and block, about 5 MB per simulated hour at the default 50 Hz.) The track
+    (``world/trajectory``, static) keeps at most :attr:`TRACK_POINTS` points: every
+    sample while there are fewer, else every k-th (k doubling as needed) and the last.
 
     Args:
         name: the scenario name (the recording's name in the viewer).
+        path: the ``.rrd`` to stream to; without it (or before :meth:`start` names the
+            columns' groups) the blocks wait in memory until :meth:`write`.
     """
 
-    def __init__(self, name: str):
+    BLOCK = 4096
+    TRACK_POINTS = 20000
+
+    def __init__(self, name: str, path: str | Path | None = None):
         self.name = name
+        self.path = Path(path) if path is not None else None
+        self.samples = 0
+        self._groups: dict[str, str] | None = None
+        self._rec = None
+        self._done = False
         self._bodies: list[str] | None = None
         self._ids: np.ndarray | None = None
         self._site = -1
-        self._t: list[float] = []
-        self._pos: list[np.ndarray] = []
-        self._quat: list[np.ndarray] = []
-        self._screw_at: list[np.ndarray] = []
+        self._names: list[str] | None = None
+        self._n = 0
+        self._waiting: list[tuple] = []  # blocks not sent yet (no stream open)
+        self._lo = self._hi = None  # the track's extent (m)
+        self._track = np.empty((0, 3))
+        self._stride = 1
+        self._last = None  # the last hull position
+
+    def start(self, columns) -> None:
+        """The time series' (column, group) pairs, before the first sample: from here
+        on (with a path) the recording streams."""
+        self._groups = dict(columns)
 
     def capture(self, sim, row, names) -> None:
-        """Copy the body poses at this sample (``row[0]`` is the time)."""
+        """Copy the body poses and the row at this sample (``row[0]`` is the time)."""
         if self._bodies is None:
             import mujoco
 
             self._bodies = [b for b in sim.geometry.bodies if b in sim.body_ids]
             self._ids = np.array([sim.body_ids[b] for b in self._bodies])
             self._site = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, N.SCREW_CENTRE)
-        d = sim.data
-        self._t.append(float(row[0]))
-        self._pos.append(d.xpos[self._ids].copy())
-        self._quat.append(d.xquat[self._ids].copy())
-        self._screw_at.append(d.site_xpos[self._site].copy())
+            self._names = list(names)
+            self._max_speed = sim.params.drive.max_speed_rpm * RPM
+            self._sim = sim
+            self._new_block()
+        d, i = sim.data, self._n
+        self._rows[i] = row
+        self._pos[i] = d.xpos[self._ids]
+        self._quat[i] = d.xquat[self._ids]
+        self._screw_at[i] = d.site_xpos[self._site]
+        self._n += 1
+        self.samples += 1
+        if self._n == self.BLOCK:
+            self._end_block()
 
-    def write(self, path: str | Path, sim, series: dict[str, np.ndarray],
-              groups: dict[str, str], *, waypoints=None) -> None:
-        """Write the recording: static meshes, then every time-varying entity columnar.
+    def _new_block(self) -> None:
+        k, b = self.BLOCK, len(self._bodies)
+        self._rows = np.empty((k, len(self._names)))
+        self._pos = np.empty((k, b, 3))
+        self._quat = np.empty((k, b, 4))
+        self._screw_at = np.empty((k, 3))
+        self._n = 0
 
-        ``waypoints``: a guided mission's planned path, (x, y, depth) in m (world x, y;
-        depth positive down), or None."""
+    def _end_block(self) -> None:
+        n = self._n
+        if n == 0:
+            return
+        block = (self._rows[:n], self._pos[:n], self._quat[:n], self._screw_at[:n])
+        self._keep_track(block[0])
+        if self._rec is None and self.path is not None and self._groups is not None:
+            self._open(self._sim)
+        if self._rec is not None:
+            self._send(*block)
+        else:
+            self._waiting.append(tuple(x.copy() for x in block))
+        self._new_block()
+
+    def _column(self, rows: np.ndarray, name: str) -> np.ndarray:
+        return rows[:, self._names.index(name)]
+
+    def _keep_track(self, rows: np.ndarray) -> None:
+        """The track's extent (exact) and its points (every k-th, bounded)."""
+        hull = np.stack([self._column(rows, f"hull_{c}_m") for c in "xyz"], axis=1)
+        lo, hi = hull.min(axis=0), hull.max(axis=0)
+        self._lo = lo if self._lo is None else np.minimum(self._lo, lo)
+        self._hi = hi if self._hi is None else np.maximum(self._hi, hi)
+        first = self.samples - self._n  # the block's first sample index
+        index = np.arange(first, first + len(hull))
+        self._track = np.vstack([self._track, hull[index % self._stride == 0]])
+        while len(self._track) > self.TRACK_POINTS:
+            self._track = self._track[::2]  # the kept samples are multiples of the stride
+            self._stride *= 2
+        self._last = (self.samples - 1, hull[-1])
+
+    def _open(self, sim) -> None:
+        """Open the stream: the recording, the scene's coordinates, the static meshes."""
         import rerun as rr
 
         rec = rr.RecordingStream(APPLICATION_ID)
-        planned = None
-        if waypoints is not None and len(waypoints):
-            w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
-            planned = np.column_stack([w[:, 0], w[:, 1], -w[:, 2]])
-        rec.save(str(path), default_blueprint=default_blueprint(
-            _plan_frame(series, planned)))
+        rec.save(str(self.path))
         rec.send_recording_name(self.name)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        bodies = self._bodies or []
         geometry = sim.geometry.bodies
-        for b in bodies:
+        for b in self._bodies or []:
             g = geometry[b]
             mesh = g.mesh
             rec.log(
@@ -177,32 +242,82 @@ class RerunRecorder:
                 ),
                 static=True,
             )
-        times = np.asarray(self._t)
-        index = [rr.TimeColumn("sim_time", duration=times)]
-        if len(times):
-            pos = np.stack(self._pos)  # (T, B, 3)
-            quat = np.stack(self._quat)[:, :, [1, 2, 3, 0]]  # wxyz -> xyzw
-            for j, b in enumerate(bodies):
+        self._rec = rec
+        for block in self._waiting:
+            self._send(*block)
+        self._waiting = []
+
+    def _send(self, rows, pos, quat, screw_at) -> None:
+        """One block of samples, columnar: the bodies, the arrows, every signal."""
+        import rerun as rr
+
+        rec = self._rec
+        index = [rr.TimeColumn("sim_time", duration=rows[:, 0])]
+        quat = quat[:, :, [1, 2, 3, 0]]  # wxyz -> xyzw
+        for j, b in enumerate(self._bodies):
+            rec.send_columns(
+                f"world/auv/{b}", indexes=index,
+                columns=rr.Transform3D.columns(translation=pos[:, j], quaternion=quat[:, j]),
+            )
+        col = self._names.index
+        axis = rows[:, [col(f"thrust_axis_{c}") for c in "xyz"]]
+        scale = THRUST_ARROW_M * rows[:, col("screw_speed_rad_s")] / self._max_speed
+        rec.send_columns(
+            "world/auv/thrust", indexes=index,
+            columns=rr.Arrows3D.columns(origins=screw_at, vectors=axis * scale[:, None]),
+        )
+        hull = rows[:, [col(f"hull_{c}_m") for c in "xyz"]]
+        current = rows[:, [col(f"current_{c}_m_s") for c in "xyz"]]
+        rec.send_columns(
+            "world/current", indexes=index,
+            columns=rr.Arrows3D.columns(origins=hull + [0.0, 0.0, CURRENT_ARROW_LIFT_M],
+                                        vectors=current),
+        )
+        for entity, (column, factor) in DERIVED_PLOTS.items():
+            if column in self._names:
                 rec.send_columns(
-                    f"world/auv/{b}", indexes=index,
-                    columns=rr.Transform3D.columns(translation=pos[:, j], quaternion=quat[:, j]),
-                )
-            axis = np.stack([series[f"thrust_axis_{c}"] for c in "xyz"], axis=1)
-            max_speed = sim.params.drive.max_speed_rpm * RPM
-            scale = THRUST_ARROW_M * series["screw_speed_rad_s"] / max_speed
+                    f"plots/{entity}", indexes=index,
+                    columns=rr.Scalars.columns(scalars=rows[:, col(column)] * factor))
+        for j, column in enumerate(self._names):
+            if column == "t_s":
+                continue
             rec.send_columns(
-                "world/auv/thrust", indexes=index,
-                columns=rr.Arrows3D.columns(origins=np.stack(self._screw_at),
-                                            vectors=axis * scale[:, None]),
+                f"plots/{self._groups.get(column, 'other')}/{column}", indexes=index,
+                columns=rr.Scalars.columns(scalars=np.ascontiguousarray(rows[:, j])),
             )
-            hull = np.stack([series[f"hull_{c}_m"] for c in "xyz"], axis=1)
-            current = np.stack([series[f"current_{c}_m_s"] for c in "xyz"], axis=1)
-            rec.send_columns(
-                "world/current", indexes=index,
-                columns=rr.Arrows3D.columns(origins=hull + [0.0, 0.0, CURRENT_ARROW_LIFT_M],
-                                            vectors=current),
-            )
-            rec.log("world/trajectory", rr.LineStrips3D([hull], radii=0.01), static=True)
+
+    def write(self, path: str | Path, sim, series: dict[str, np.ndarray] | None = None,
+              groups: dict[str, str] | None = None, *, waypoints=None) -> None:
+        """Finish the recording: the samples still held, the track, the planned path and
+        the default blueprint (framed on the track and the path).
+
+        ``path``: where the recording goes when it was not streaming already (else the
+        stream's own). ``series``: not needed (the recorder has every sample it
+        captured); kept for the callers that pass it. ``groups``: the columns' groups,
+        where :meth:`start` was not told them. ``waypoints``: a guided mission's
+        planned path, (x, y, depth) in m (world x, y; depth positive down), or None."""
+        import rerun as rr
+
+        if self._groups is None:
+            self._groups = dict(groups or {})
+        if self.path is None:
+            self.path = Path(path)
+        if self._bodies is not None:
+            self._end_block()  # the last samples (this opens the stream if it was not)
+        if self._rec is None:  # nothing captured
+            self._bodies, self._names = self._bodies or [], self._names or []
+            self._open(sim)
+        rec = self._rec
+        planned = None
+        if waypoints is not None and len(waypoints):
+            w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+            planned = np.column_stack([w[:, 0], w[:, 1], -w[:, 2]])
+        if self.samples:
+            track = self._track
+            last, point = self._last
+            if last % self._stride:  # the end of the track, always
+                track = np.vstack([track, point])
+            rec.log("world/trajectory", rr.LineStrips3D([track], radii=0.01), static=True)
         else:
             rec.log("world/trajectory", rr.LineStrips3D([np.zeros((0, 3))]), static=True)
         if planned is not None:
@@ -210,30 +325,24 @@ class RerunRecorder:
                                                        colors=[[150, 150, 150]]), static=True)
             rec.log("world/plan/waypoints", rr.Points3D(planned, radii=0.12,
                                                         colors=[[120, 120, 120]]), static=True)
-        for entity, (column, factor) in DERIVED_PLOTS.items():
-            if column in series and len(times):
-                rec.send_columns(
-                    f"plots/{entity}", indexes=index,
-                    columns=rr.Scalars.columns(
-                        scalars=np.asarray(series[column], dtype=float) * factor))
-        for column, group in groups.items():
-            if column == "t_s":
-                continue
-            rec.send_columns(
-                f"plots/{group}/{column}", indexes=index,
-                columns=rr.Scalars.columns(scalars=np.asarray(series[column], dtype=float)),
-            )
-        rec.flush()
-        rec.disconnect()
+        rec.send_blueprint(default_blueprint(_plan_frame(self._lo, self._hi, planned)),
+                           make_active=False, make_default=True)
+        self.close()
+
+    def close(self) -> None:
+        """Flush and close the stream (idempotent; a run that failed keeps what was
+        sent)."""
+        rec, self._rec = self._rec, None
+        if rec is not None:
+            rec.flush()
+            rec.disconnect()
 
 
-def _plan_frame(series: dict[str, np.ndarray], planned: np.ndarray | None):
-    """(centre, extent) of the track and the planned path, for the plan view."""
-    cols = [f"hull_{c}_m" for c in "xyz"]
-    if not all(c in series and len(series[c]) for c in cols):
+def _plan_frame(lo: np.ndarray | None, hi: np.ndarray | None, planned: np.ndarray | None):
+    """(centre, extent) of the track (its extent ``lo``..``hi``) and the planned path,
+    for the plan view."""
+    if lo is None:
         return None
-    pts = np.stack([series[c] for c in cols], axis=1)
     if planned is not None:
-        pts = np.vstack([pts, planned])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+        lo, hi = np.minimum(lo, planned.min(axis=0)), np.maximum(hi, planned.max(axis=0))
     return 0.5 * (lo + hi), float(np.max(hi[:2] - lo[:2]))

@@ -18,10 +18,17 @@ Each plotted line carries its unit as its ``gid``, and :func:`write_report` retu
 figure, so that a test can hold every axis to one unit. Uses matplotlib's object API
 with the Agg canvas (no pyplot, no display, no global state); imported only when a
 report is written.
+
+A run's report is drawn from a bounded number of points (:class:`Decimator`, fed the
+series in chunks): every sample up to :data:`MAX_POINTS`, else, per bucket of k
+samples, the first and last values of the path and heading columns and the smallest
+and largest of every other (in the order they came), so that peaks and saturated spans
+stay visible.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -30,9 +37,83 @@ import numpy as np
 from auv_mj.base.frames import wrap_deg
 from auv_mj.base.units import RPM
 
-__all__ = ["write_report"]
+__all__ = ["COLUMNS", "MAX_POINTS", "Decimator", "write_report"]
 
-_TARGET = dict(ls="--", color="black", lw=1.0, alpha=0.7)
+MAX_POINTS = 12000
+"""The most points a report line gets (a run with more samples is decimated)."""
+
+COLUMNS = (
+    "t_s", "hull_x_m", "hull_y_m", "depth_m", "depth_d_m", "heading_deg", "heading_d_deg",
+    "roll_deg", "pitch_deg", "pitch_d_deg", "speed_m_s", "hull_u_m_s", "speed_d_m_s",
+    "ref_delta_r_deg", "delta_r_deg", "ref_delta_d_deg", "delta_d_deg", "saturated",
+    "cmd_screw_rpm", "screw_speed_rad_s",
+    *(f"theta{i}_{q}" for q in ("rad", "ref_rad") for i in (1, 2, 3)),
+    "closure_leg2_rad", "closure_leg3_rad", "closure_drive_rad",
+)
+"""The time-series columns :func:`write_report` reads (those a run has)."""
+
+_EXACT = ("t_s", "hull_x_m", "hull_y_m", "heading_deg", "heading_d_deg")
+"""Columns decimated to their first and last value in each bucket: the path and the
+heading (an envelope would draw a path the vehicle did not take)."""
+
+
+class Decimator:
+    """A time series, fed in chunks, reduced to at most ``max_points`` samples per
+    column for the report (:data:`COLUMNS` only; ``max_points`` default
+    :data:`MAX_POINTS`).
+
+    With ``rows <= max_points`` (the run's number of samples) :meth:`series` is the
+    series itself. Else the samples go into buckets of ``k = ceil(rows / (max_points /
+    2))``, and each bucket gives two points: at its first and last time, the first and
+    last values of the path and heading columns, and of every other column its minimum
+    and maximum in the order they occurred (NaN where the bucket has only NaN).
+    """
+
+    def __init__(self, rows: int, max_points: int | None = None, columns=COLUMNS):
+        max_points = MAX_POINTS if max_points is None else int(max_points)
+        self.rows = int(rows)
+        self.columns = tuple(columns)
+        self.k = 1 if self.rows <= max_points else math.ceil(self.rows / (max_points // 2))
+        self._out: dict[str, list[np.ndarray]] = {}
+        self._rest: dict[str, np.ndarray] | None = None
+
+    def update(self, chunk: dict[str, np.ndarray]) -> None:
+        a = {c: np.asarray(chunk[c], dtype=float) for c in self.columns if c in chunk}
+        if self.k == 1:
+            for c, v in a.items():
+                self._out.setdefault(c, []).append(v.copy())
+            return
+        if self._rest is not None:
+            a = {c: np.concatenate([self._rest[c], v]) for c, v in a.items()}
+        n = len(a["t_s"]) // self.k * self.k
+        self._rest = {c: v[n:].copy() for c, v in a.items()}
+        if n:
+            self._buckets({c: v[:n] for c, v in a.items()})
+
+    def _buckets(self, a: dict[str, np.ndarray]) -> None:
+        k = min(self.k, len(a["t_s"]))
+        for c, v in a.items():
+            b = v.reshape(-1, k)
+            if c in _EXACT:
+                pair = (b[:, 0], b[:, -1])
+            else:
+                lo = np.argmin(np.where(np.isnan(b), np.inf, b), axis=1)
+                hi = np.argmax(np.where(np.isnan(b), -np.inf, b), axis=1)
+                rows = np.arange(len(b))
+                first = np.minimum(lo, hi)
+                second = np.maximum(lo, hi)
+                pair = (b[rows, first], b[rows, second])
+            self._out.setdefault(c, []).append(np.column_stack(pair).reshape(-1))
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Column name -> the points to draw."""
+        if self._rest is not None and len(self._rest.get("t_s", ())):
+            rest, self._rest = self._rest, None
+            self._buckets(rest)
+        return {c: np.concatenate(v) for c, v in self._out.items()}
+
+
+_TARGET = {"ls": "--", "color": "black", "lw": 1.0, "alpha": 0.7}
 
 
 def _shade(ax, t: np.ndarray, mask: np.ndarray) -> None:

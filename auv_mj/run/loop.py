@@ -535,7 +535,7 @@ def simulate(
         names = [c for c, _ in sampler.columns]
         n_steps = scenario.n_steps
         k_ctrl, k_log = scenario.control_every, scenario.log_every
-        rows: list[list[float]] = []
+        rows = sampler.store(recorder)  # a SeriesStore: bounded memory, streams to disk
         report_every = max(1, n_steps // 200)
         unstable = [sim.data.warning[w] for w in _UNSTABLE]
         n_base = len(names) - len(sampler.force_cols) - (
@@ -601,7 +601,8 @@ def simulate(
         return Simulation(
             columns=names,
             groups=dict(sampler.columns),
-            data=np.array(rows, dtype=float),
+            data=rows.seal(),  # in memory, or a read-only map of the streamed rows
+            store=rows,
             warnings=warnings,
             loop_wall_s=loop_wall,
             hydro_hooks=n_hooks,

@@ -47,6 +47,13 @@ controller) are what the scenario loader validates ``[controller.gains]``,
 
 Metrics (:data:`METRICS`) are computed from the logged samples, so their time
 resolution is the log rate.
+
+Memory does not grow with the run: the time series streams into the partial folder's
+``timeseries.csv`` (and an unnamed spill file beside it) a block of rows at a time as
+it is sampled (:class:`auv_mj.run.telemetry.SeriesStore`), the recording into its
+``recording.rrd``; the metrics (:class:`auv_mj.run.metrics.SeriesMetrics`) and the
+report's points (:class:`auv_mj.report.Decimator`) come from one pass over the series
+read back in bounded chunks (docs/outputs.md, "Long runs").
 """
 
 from __future__ import annotations
@@ -77,21 +84,23 @@ from auv_mj.run.loop import build_guidance, build_simulator, simulate
 from auv_mj.run.metrics import (
     GUIDANCE_METRICS,
     STEP_CHANNELS,
+    SeriesMetrics,
     compute_metrics,
     guidance_metrics,
 )
 from auv_mj.run.schema import Scenario, ScenarioError
+from auv_mj.run.telemetry import SeriesStore
 from auv_mj.run.tomlio import dumps_toml, resolved_dict
 
 __all__ = [
+    "FILES",
     "RunError",
     "RunFolderError",
     "RunResult",
     "claimed_folder",
+    "default_run_folder",
     "preflight",
     "run_scenario",
-    "default_run_folder",
-    "FILES",
 ]
 
 FILES = ("scenario.resolved.toml", "timeseries.csv", "summary.json")
@@ -432,14 +441,41 @@ def _planned_path(sim, scenario: Scenario) -> list[tuple[float, float, float]] |
 
 
 class _Recorders:
-    """Several recorders as the one :func:`simulate` takes."""
+    """Several recorders as the one :func:`simulate` takes; also the time series'
+    store (:meth:`series_store`): the rows stream into ``timeseries.csv`` and an
+    unnamed spill file in the run's partial folder as they are sampled."""
 
-    def __init__(self, *recorders):
+    def __init__(self, folder: Path, *recorders):
+        self.folder = folder
         self.recorders = [r for r in recorders if r is not None]
+        self.store: SeriesStore | None = None
+
+    def series_store(self, columns: list[tuple[str, str]]) -> SeriesStore:
+        """The store :func:`simulate` fills (called once, before the loop); the
+        recorders that stream learn the columns and their groups here."""
+        self.store = SeriesStore([c for c, _ in columns], csv=self.folder / "timeseries.csv",
+                                 directory=self.folder, spill_rows=0)
+        for r in self.recorders:
+            start = getattr(r, "start", None)
+            if callable(start):
+                start(columns)
+        return self.store
 
     def capture(self, sim, row, names) -> None:
         for r in self.recorders:
             r.capture(sim, row, names)
+
+    def close(self) -> None:
+        """Write out the rows still held (a failed run's CSV has every row sampled),
+        let the store's files go and close the recorders (each close is idempotent)."""
+        try:
+            if self.store is not None:
+                self.store.close()
+        finally:
+            for r in self.recorders:
+                close = getattr(r, "close", None)
+                if callable(close):
+                    close()
 
 
 def _run_locked(scenario: Scenario, folder: Path, sim, progress, wall_start: float,
@@ -452,6 +488,7 @@ def _run_locked(scenario: Scenario, folder: Path, sim, progress, wall_start: flo
         tmp.mkdir()
     except OSError as exc:
         raise RunFolderError(f"{folder}: cannot create {tmp}: {_why(exc)}") from None
+    bundle = None
     try:
         header = (
             f"{scenario.name}: resolved from {scenario.path} (every default filled in)\n"
@@ -464,42 +501,55 @@ def _run_locked(scenario: Scenario, folder: Path, sim, progress, wall_start: flo
         if scenario.output.rerun:
             from auv_mj.recording import RerunRecorder
 
-            recorder = RerunRecorder(scenario.name)
+            recorder = RerunRecorder(scenario.name, tmp / "recording.rrd")
         camera = None
         try:
             if video:
                 from auv_mj.video import VideoRecorder
 
                 camera = VideoRecorder(tmp / "video.mp4", sim, scenario.output.log_rate_hz)
-            recorders = _Recorders(recorder, camera)
-            result = simulate(scenario, recorder=recorders if recorders.recorders else None,
-                              progress=progress, simulator=sim)
+            bundle = _Recorders(tmp, recorder, camera)
+            # the rows stream to timeseries.csv as they are sampled (the store is sealed,
+            # the file complete, when simulate returns)
+            result = simulate(scenario, recorder=bundle, progress=progress, simulator=sim)
             if camera is not None:
                 camera.close()  # the file complete before the folder is
-            write_csv(tmp / "timeseries.csv", result.columns, result.data)
-            series = result.series()
             path = (_planned_path(sim, scenario)
                     if scenario.output.report or recorder is not None else None)
             if recorder is not None:
-                recorder.write(tmp / "recording.rrd", sim, series, result.groups,
+                recorder.write(tmp / "recording.rrd", sim, None, result.groups,
                                waypoints=path)
         finally:
             if camera is not None:
                 camera.close()
             sim.close()
+        # One pass over the series, read back in bounded chunks: the metrics of every
+        # window the expectations ask for, the motor energies, the report's points.
+        windows = {e.after_s for e in scenario.expect}
+        stats = SeriesMetrics(windows)
+        points = None
         if scenario.output.report:
+            from auv_mj.report import Decimator
+
+            points = Decimator(result.samples)
+        for chunk in result.chunks():
+            stats.update(chunk)
+            if points is not None:
+                points.update(chunk)
+        bundle.close()
+        if points is not None:
             from auv_mj.report import write_report
 
-            write_report(tmp / "report.png", series, waypoints=path,
+            write_report(tmp / "report.png", points.series(), waypoints=path,
                          title=f"{scenario.name}: {scenario.description}")
-        metrics = compute_metrics(series)
+        metrics = compute_metrics(stats)
         guided, steps = {}, None
         if result.mission_log is not None:
             steps = STEP_CHANNELS.get(scenario.guided.type)
-            guided = guidance_metrics(result.mission_log, series, steps=steps)
+            guided = guidance_metrics(result.mission_log, stats, steps=steps)
 
         def guided_window(after_s: float) -> dict[str, float]:
-            return (guidance_metrics(result.mission_log, series, after_s, steps=steps)
+            return (guidance_metrics(result.mission_log, stats, after_s, steps=steps)
                     if after_s else guided)
 
         expectations = []
@@ -507,7 +557,7 @@ def _run_locked(scenario: Scenario, folder: Path, sim, progress, wall_start: flo
             if e.metric in GUIDANCE_METRICS:
                 value = guided_window(e.after_s)[e.metric]
             else:
-                window = compute_metrics(series, e.after_s) if e.after_s else metrics
+                window = compute_metrics(stats, e.after_s) if e.after_s else metrics
                 value = window[e.metric]
             ok = math.isfinite(value) and (e.min is None or value >= e.min) and (
                 e.max is None or value <= e.max
@@ -543,7 +593,7 @@ def _run_locked(scenario: Scenario, folder: Path, sim, progress, wall_start: flo
             "steps": scenario.n_steps,
             "control_rate_hz": scenario.controller.rate_hz,
             "log_rate_hz": scenario.output.log_rate_hz,
-            "samples": int(result.data.shape[0]),
+            "samples": result.samples,
             "clamped": scenario.clamped,
             "hydrodynamic_hooks": result.hydro_hooks,
             "saturated_control_fraction": result.saturated_ticks / max(1, result.control_ticks),
@@ -558,6 +608,9 @@ def _run_locked(scenario: Scenario, folder: Path, sim, progress, wall_start: flo
         }
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     except BaseException as exc:
+        if bundle is not None:  # the CSV as far as the run got
+            with contextlib.suppress(Exception):
+                bundle.close()
         failed = _failed_path(folder)
         reason = str(exc) or ("interrupted (SIGINT)" if isinstance(exc, KeyboardInterrupt)
                               else "")

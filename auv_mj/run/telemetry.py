@@ -1,12 +1,19 @@
 """One row of the time series per log period: states, commands, drive, trim,
 screw, closure, current and force terms (SI units, angles in degrees; the column
 names carry the unit).
+
+The rows go into a :class:`SeriesStore` as they are sampled, which holds a bounded
+number of them in memory and streams the rest to disk (and, in a run folder, to
+``timeseries.csv``): a run's memory does not grow with its duration.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -17,6 +24,7 @@ from auv_mj.base.frames import angle_deg, hull_angles, wrap_deg
 from auv_mj.base.units import RPM
 from auv_mj.control import guidance as gd
 from auv_mj.control.drive import WristDrive
+from auv_mj.control.guidance.analysis import RowStore
 from auv_mj.control.planner import AxisPlaneError
 from auv_mj.kinematics.kernels import condition_number
 from auv_mj.model import names as N
@@ -25,9 +33,83 @@ from auv_mj.run.metrics import GUIDANCE_COLUMNS
 from auv_mj.run.schema import Scenario
 
 
+class SeriesStore(RowStore):
+    """The time series' rows as they are sampled, in bounded memory (a
+    :class:`auv_mj.control.guidance.analysis.RowStore` with column names).
+
+    Args:
+        columns: the column names, one per value of a row.
+        csv: also write the rows to this CSV file as they leave memory (a block at a
+            time; :func:`auv_mj.run.runner.write_csv`'s format: the header, then each
+            value's shortest round-trip decimal form), complete once :meth:`seal`
+            has run.
+        directory: where the spill file goes (default: the system's temporary folder).
+        spill_rows: rows held in memory before the store streams to its spill file (0:
+            from the first block; default :attr:`RowStore.SPILL_ROWS`).
+        block_rows: rows per block (default :attr:`RowStore.BLOCK_ROWS`).
+    """
+
+    def __init__(self, columns: list[str], *, csv: str | os.PathLike | None = None,
+                 directory: str | os.PathLike | None = None, spill_rows: int | None = None,
+                 block_rows: int | None = None):
+        super().__init__(len(columns), directory=directory, spill_rows=spill_rows,
+                         block_rows=block_rows)
+        self.columns = list(columns)
+        self._csv = None
+        if csv is not None:
+            # open while rows arrive: closed by seal() or close()
+            self._csv = Path(csv).open("w", encoding="utf-8", newline="\n")  # noqa: SIM115
+            self._csv.write(",".join(self.columns) + "\n")
+            self._csv.flush()
+
+    def _emit(self, block: np.ndarray) -> None:
+        if self._csv is not None:
+            self._csv.write("".join(",".join(map(repr, row)) + "\n" for row in block.tolist()))
+            self._csv.flush()  # on disk a block at a time, also if the run dies
+
+    def seal(self) -> np.ndarray:
+        out = super().seal()
+        if self._csv is not None:
+            self._csv.close()
+            self._csv = None
+        return out
+
+    def close(self) -> None:
+        """Write out what is held (the CSV complete as far as the rows go) and let the
+        files go."""
+        if self._csv is not None:
+            try:
+                self.seal()
+            finally:
+                if self._csv is not None:
+                    self._csv.close()
+                    self._csv = None
+        super().close()
+
+    def series_chunks(self, rows: int | None = None) -> Iterator[dict[str, np.ndarray]]:
+        """Column name -> 1-D array, at most ``rows`` samples at a time, in time order."""
+        for a in self.chunks(rows):
+            yield {c: a[:, i] for i, c in enumerate(self.columns)}
+
+    def __getstate__(self) -> dict:
+        return super().__getstate__() | {"columns": self.columns}
+
+    def __setstate__(self, state: dict) -> None:
+        super().__setstate__(state)
+        self.columns = state["columns"]
+        self._csv = None
+
+
 @dataclass
 class Simulation:
-    """What :func:`simulate` returns."""
+    """What :func:`simulate` returns.
+
+    ``data`` holds every sample: an ordinary array while the run's rows stayed in
+    memory (up to :attr:`RowStore.SPILL_ROWS` of them by default, and the CLI's runs
+    stream from the start), else a read-only memory map of the spill file, which
+    costs memory only where it is read. :meth:`chunks` reads the series back in
+    bounded pieces; ``store`` is the :class:`SeriesStore` the rows went into.
+    """
 
     columns: list[str]
     groups: dict[str, str]
@@ -39,10 +121,35 @@ class Simulation:
     saturated_ticks: int
     mission_log: gd.MissionLog | None = None  # guided runs: one row per guidance period
     stopped_at_s: float | None = None  # the run ended with the mission (stop_when_done)
+    store: SeriesStore | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def samples(self) -> int:
+        """The number of rows."""
+        return int(self.data.shape[0])
 
     def series(self) -> dict[str, np.ndarray]:
-        """Column name -> 1-D array."""
+        """Column name -> 1-D array (views of ``data``)."""
         return {c: self.data[:, i] for i, c in enumerate(self.columns)}
+
+    def chunks(self, rows: int | None = None) -> Iterator[dict[str, np.ndarray]]:
+        """Column name -> 1-D array, at most ``rows`` samples at a time (default
+        :attr:`RowStore.CHUNK_ROWS`), in time order: fresh arrays read from the store,
+        so memory stays bounded however long the run."""
+        if self.store is not None and len(self.store) == self.samples:
+            yield from self.store.series_chunks(rows)
+            return
+        size = max(1, int(rows or RowStore.CHUNK_ROWS))
+        for i in range(0, self.samples, size):
+            a = np.array(self.data[i:i + size])
+            yield {c: a[:, j] for j, c in enumerate(self.columns)}
+
+    def __getstate__(self) -> dict:
+        # a memory map and a spill file do not travel: the rows themselves do
+        state = dict(self.__dict__)
+        state["data"] = np.array(self.data)
+        state["store"] = None
+        return state
 
 
 def _force_columns(terms: dict[str, Any]) -> list[tuple[str, str, int]]:
@@ -129,6 +236,15 @@ class _Sampler:
             self.columns += [(c, "sensors") for c in ("meas_roll_deg", "meas_roll_rate_deg_s",
                                                       "meas_u_m_s")]
 
+    def store(self, recorder=None) -> SeriesStore:
+        """The store the rows go into: ``recorder.series_store(columns)`` where the
+        recorder offers one (the runner's, which streams into the run folder), else a
+        :class:`SeriesStore` of the default size."""
+        make = getattr(recorder, "series_store", None)
+        if callable(make):
+            return make(self.columns)
+        return SeriesStore([c for c, _ in self.columns])
+
     def current(self, t: float, depth: float) -> tuple[float, float, float]:
         env = self.env
         if env is None or not env.switches.current:
@@ -198,9 +314,13 @@ class _Sampler:
         ]
         if self.force_cols:
             terms = self.force_terms()
+            flat: dict[str, list | None] = {}  # each term flattened once per row
             for _, key, i in self.force_cols:
-                value = terms.get(key)
-                row.append(float(np.ravel(value)[i]) if value is not None else math.nan)
+                if key not in flat:
+                    value = terms.get(key)
+                    flat[key] = np.ravel(value).tolist() if value is not None else None
+                values = flat[key]
+                row.append(float(values[i]) if values is not None else math.nan)
         if self.guided:
             row.extend(self.guidance_row(loop))
         if self.towed:
