@@ -256,7 +256,7 @@ def test_update_and_track_sequences(vehicles, which, gains):
     py = TrimController(c, g, period)
     ct = CompiledTrim(py, P, I)
     rng = np.random.default_rng(zlib.crc32(f"{which}/{gains}".encode()))
-    count = 1200  # 1.2 s of periods: every branch below is reached (asserted)
+    count = 3000  # 3 s of periods: every branch below is reached (asserted)
     roll, rate, n, u = _signals(rng, count, period)
     hold = np.zeros(count, dtype=bool)
     sat = np.zeros(count, dtype=bool)
