@@ -145,3 +145,20 @@ delta_d_deg = { amplitude = 50.0, frequency_hz = 0.5, phase_deg = 90.0 }
     data = np.asarray(ref.data)
     assert data[:, ref.columns.index("tilt_limited")].max() == 1.0
     assert data[:, ref.columns.index("dexterity_limited")].max() == 1.0
+
+
+@pytest.mark.parametrize("name", ["smoke", "straight_1000rpm_trim", "survey_still"])
+def test_fast_fidelity_agrees(tmp_path, name):
+    # the fast model (docs/fidelity-fast.md): the motor's speed is its moment row
+    # times qvel, read the same way in C
+    text = (Path(__file__).resolve().parents[1] / "scenarios" / f"{name}.toml").read_text()
+    text = text.replace("seed = 0\n", 'seed = 0\nfidelity = "fast"\n', 1)
+    assert 'fidelity = "fast"' in text
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    ref, _, _ = _compare(load_scenario(path, duration=1.2, rerun=False, report=False))
+    sim = build_simulator(load_scenario(path, duration=0.1, rerun=False, report=False))
+    try:
+        assert sim.fidelity == "fast"
+    finally:
+        sim.close()

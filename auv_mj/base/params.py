@@ -51,6 +51,7 @@ __all__ = [
     "ServoParams",
     "SimulationParams",
     "VehicleParams",
+    "FIDELITIES",
     "load_params",
     "default_params",
     "with_overrides",
@@ -376,6 +377,12 @@ ADDED_MASS_MODELS = ("spheroid", "strip", "strip_uncorrected")
 Imlay's equal-volume spheroid, strip theory on the profile with Lewis's end
 correction, and raw strip theory (the slender-body upper bound)."""
 _INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+FIDELITIES = ("full", "fast")
+"""The model fidelities of ``[simulation] fidelity``: ``"full"`` (the default: the
+screw driven from the hull through a shaft and a Cardan joint, ``integrator``, usually
+RK4) and ``"fast"`` (a homokinetic screw drive with no shaft-cross-yoke loop, stepped
+with implicitfast: for learning and large campaigns; docs/fidelity-fast.md says what it
+drops and how far it agrees)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -388,10 +395,15 @@ class SimulationParams(_Validated):
     closure_solimp: tuple[float, ...] = field(metadata=_spec(length=5))
     closure_solref_steps: float = field(metadata=_spec(2.0, None, lo_open=False))
     home_depth: float = _nonneg()  # m
+    # Optional in a file (default "full"): one of FIDELITIES. "fast" builds the reduced
+    # model of auv_mj.model.build (its integrator is implicitfast, whatever
+    # ``integrator`` says: that is the full model's).
+    fidelity: str = field(default="full", metadata=_spec())
 
     def _check(self) -> None:
         check_choice("[simulation] integrator", self.integrator, _INTEGRATORS,
                      error=ParamsError)
+        check_choice("[simulation] fidelity", self.fidelity, FIDELITIES, error=ParamsError)
 
 
 _SECTIONS: dict[str, type] = {
@@ -464,11 +476,15 @@ def _section_from_table(cls: type, section: str, table: Any) -> Any:
     for key in table:
         if key not in fields:
             raise ParamsError(f"[{section}] {key}: unknown key{suggest(key, fields)}")
-    missing = [k for k in fields if k not in table]
+    # a field with a default (a key added after files were written) may be left out
+    missing = [k for k, f in fields.items()
+               if k not in table and f.default is dataclasses.MISSING]
     if missing:
         raise ParamsError(f"[{section}] {missing[0]}: missing required key")
     kwargs = {}
     for key, f in fields.items():
+        if key not in table:
+            continue
         v = table[key]
         if f.metadata.get("deg") and isinstance(v, (int, float)) and not isinstance(v, bool):
             v = math.radians(v)

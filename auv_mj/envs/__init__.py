@@ -16,7 +16,9 @@ and reward):
 
 ``task_kwargs`` go to the task factory: ``random`` (seed), ``action_mode`` (``"high"``
 or ``"low"``: :mod:`auv_mj.envs.actuation`), ``time_limit`` (s), ``params`` (a
-:class:`~auv_mj.base.params.VehicleParams`), ``native`` (hydro hook implementation) and the
+:class:`~auv_mj.base.params.VehicleParams`), ``fidelity`` (``"full"`` or ``"fast"``:
+replaces the parameters' ``[simulation] fidelity``; ``"fast"`` is the reduced model of
+docs/fidelity-fast.md, for learning), ``native`` (hydro hook implementation) and the
 task's own arguments. ``environment_kwargs`` go to :class:`Environment`
 (``control_timestep``, default 0.05 s, or ``n_sub_steps``; ``flat_observation``).
 
@@ -49,6 +51,7 @@ import dm_env  # noqa: E402
 from dm_control.rl import control  # noqa: E402
 from dm_control.utils import containers  # noqa: E402
 
+from auv_mj.base.params import FIDELITIES, default_params, with_overrides
 from auv_mj.envs.actuation import ACTION_MODES, ActionScales  # noqa: E402
 from auv_mj.envs.physics import Physics, Water  # noqa: E402
 from auv_mj.envs.tasks import AuvTask, CancelRoll, HoldAttitude, TrackWaypoints  # noqa: E402
@@ -125,7 +128,23 @@ class Environment(control.Environment):
             self._physics.free()
 
 
-def _environment(task, time_limit, params, native, environment_kwargs) -> Environment:
+def _with_fidelity(params, fidelity):
+    """``params`` (the default vehicle when None) with ``[simulation] fidelity`` replaced
+    (None: as they are). A bad value raises ``ValueError`` (one line)."""
+    if fidelity is None:
+        return params
+    if fidelity not in FIDELITIES:  # before any model is built
+        raise ValueError(f"fidelity = {fidelity!r}: expected one of "
+                         + ", ".join(repr(f) for f in FIDELITIES))
+    base = params if params is not None else default_params()
+    if base.simulation.fidelity == fidelity:
+        return base
+    return with_overrides(base, {"simulation.fidelity": fidelity})
+
+
+def _environment(task, time_limit, params, native, environment_kwargs,
+                 fidelity=None) -> Environment:
+    params = _with_fidelity(params, fidelity)
     kwargs = dict(environment_kwargs or {})
     if "n_sub_steps" not in kwargs:
         kwargs.setdefault("control_timestep", _CONTROL_TIMESTEP)
@@ -135,26 +154,26 @@ def _environment(task, time_limit, params, native, environment_kwargs) -> Enviro
 
 @SUITE.add("benchmarking")
 def hold_attitude(time_limit: float = 20.0, random=None, *, params=None, native=None,
-                  environment_kwargs=None, **task_options) -> Environment:
+                  fidelity=None, environment_kwargs=None, **task_options) -> Environment:
     """The ``hold_attitude`` task (:class:`~auv_mj.envs.tasks.HoldAttitude`)."""
     task = HoldAttitude(random=random, **task_options)
-    return _environment(task, time_limit, params, native, environment_kwargs)
+    return _environment(task, time_limit, params, native, environment_kwargs, fidelity)
 
 
 @SUITE.add("benchmarking")
 def track_waypoints(time_limit: float = 60.0, random=None, *, params=None, native=None,
-                    environment_kwargs=None, **task_options) -> Environment:
+                    fidelity=None, environment_kwargs=None, **task_options) -> Environment:
     """The ``track_waypoints`` task (:class:`~auv_mj.envs.tasks.TrackWaypoints`)."""
     task = TrackWaypoints(random=random, **task_options)
-    return _environment(task, time_limit, params, native, environment_kwargs)
+    return _environment(task, time_limit, params, native, environment_kwargs, fidelity)
 
 
 @SUITE.add("benchmarking")
 def cancel_roll(time_limit: float = 20.0, random=None, *, params=None, native=None,
-                environment_kwargs=None, **task_options) -> Environment:
+                fidelity=None, environment_kwargs=None, **task_options) -> Environment:
     """The ``cancel_roll`` task (:class:`~auv_mj.envs.tasks.CancelRoll`)."""
     task = CancelRoll(random=random, **task_options)
-    return _environment(task, time_limit, params, native, environment_kwargs)
+    return _environment(task, time_limit, params, native, environment_kwargs, fidelity)
 
 
 ALL_TASKS: tuple[str, ...] = tuple(SUITE)

@@ -280,10 +280,11 @@ class Physics(dm_mujoco.Physics):
         self._free_v = int(m.jnt_dofadr[free])
         self._act_q = np.array([m.jnt_qposadr[jid(n)] for n in N.WRIST_ACTUATED])
         self._act_v = np.array([m.jnt_dofadr[jid(n)] for n in N.WRIST_ACTUATED])
-        self._shaft_q = int(m.jnt_qposadr[jid(N.SHAFT_JOINT)])
-        self._shaft_v = int(m.jnt_dofadr[jid(N.SHAFT_JOINT)])
-        passive = (*N.WRIST_PASSIVE, *N.DRIVE_PASSIVE)
-        self._passive_v = np.array([m.jnt_dofadr[jid(n)] for n in passive])
+        # The simulator's indices: in the fast model (no shaft joint) N.SHAFT_JOINT's
+        # are the screw hinge's, and the passive joints are the wrist's alone.
+        self._shaft_q = self.sim._qadr[N.SHAFT_JOINT]
+        self._shaft_v = self.sim._vadr[N.SHAFT_JOINT]
+        self._passive_v = self.sim.passive_dof.copy()
         self.wrist_motor_ids = np.array([aid(n) for n in N.WRIST_MOTORS])
         self.screw_motor_id = aid(N.SCREW_MOTOR)
         self._wrist_ctrl = np.asarray(m.actuator_ctrladr[self.wrist_motor_ids], dtype=int)
@@ -345,8 +346,9 @@ class Physics(dm_mujoco.Physics):
 
     def screw_speed(self) -> float:
         """Speed of the screw drive shaft relative to the hull (rad/s), the quantity
-        the screw motor's speed loop controls."""
-        return float(self.data.ptr.qvel[self._shaft_v])
+        the screw motor's speed loop controls (:meth:`Simulator.shaft_speed`; in the
+        fast model the screw's spin relative to the hull)."""
+        return self.sim.shaft_speed()
 
     def screw_command(self) -> float:
         """The screw motor's speed command, ``ctrl`` (rad/s)."""
@@ -407,7 +409,8 @@ class Physics(dm_mujoco.Physics):
         screw drive's passive joints get the velocities that keep the closures' rates
         zero (least squares on MuJoCo's equality rows), and the screw speed loop's
         integrator starts at the shaft angle with ``ctrl = screw_speed``, so there is no
-        start-up transient.
+        start-up transient (the fast model: its screw hinge turns at ``screw_speed``, and
+        its speed servo's command filter starts there).
 
         Args:
             position: world position of the hull origin (m), (3,).
@@ -431,7 +434,10 @@ class Physics(dm_mujoco.Physics):
             J = d.efc_J[: d.nefc * m.nv].reshape(d.nefc, m.nv)[rows]
             dq = np.linalg.lstsq(J[:, self._passive_v], -(J @ d.qvel), rcond=None)[0]
             d.qvel[self._passive_v] += dq
-        d.act[self._screw_act] = d.qpos[self._shaft_q]
+        # The speed loop's state: the full model's intvelocity set-point (the shaft's
+        # angle), the fast model's filtered command (the speed itself).
+        d.act[self._screw_act] = (d.qpos[self._shaft_q] if self.sim.fidelity == "full"
+                                  else screw_speed)
         d.ctrl[self._screw_ctrl] = screw_speed
         mujoco.mj_forward(m, d)
         hooks.raise_pending()

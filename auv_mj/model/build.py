@@ -31,6 +31,23 @@ authored in the assembled home pose, so every weld holds exactly at ``qpos0``.
 
 MuJoCo's own fluid model is off (``option density = 0``): the hydrodynamics are
 applied by the project's hooks, which own the water density.
+
+``[simulation] fidelity = "fast"`` builds the reduced model instead (docs/fidelity-fast.md):
+the same tree without the drive's joints and closure, ``implicitfast``::
+
+    hull (free joint)
+    ├─ wrist_proximal_i ...   (the wrist as above)
+    │     └─ duct ─ screw  hinge screw_spin about n
+    │                 └─ yoke ─ cross   (no joints: rigid with the screw)
+    └─ shaft  (no joint: rigid with the hull)
+    screw_motor: torque +tau n on the screw, -tau n on the hull (a site transmission
+    from wrist_centre to screw_centre), a stiff speed servo on (w_screw - w_hull) . n
+    following the speed command through a first-order filter
+
+The shaft, cross and yoke keep their names, masses and places (so the vehicle's mass,
+centre of gravity and the wrist's loads are those of the full model at home); the
+motor's torque and its reaction are an exact internal pair, as through a homokinetic
+(constant-velocity) joint, whose speed the servo holds.
 """
 
 from __future__ import annotations
@@ -48,7 +65,8 @@ from auv_mj.model import names as N
 from auv_mj.model.geometry import BodyGeometry, VehicleGeometry
 from auv_mj.model.scene import scene_xml
 
-__all__ = ["build_spec", "compile_model", "generated_files", "write_model", "mesh_assets"]
+__all__ = ["build_spec", "compile_model", "generated_files", "write_model", "mesh_assets",
+           "FAST_INTEGRATOR", "FAST_DRIVE_DROOP", "fast_drive_gain", "fast_drive_lag"]
 
 MESH_DIR = "assets"
 _HEADER = (
@@ -61,6 +79,38 @@ _INTEGRATORS = {
     "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
+
+
+FAST_INTEGRATOR = "implicitfast"
+"""The fast fidelity's integrator: without the Cardan loop nothing needs RK4 (the wrist
+closures hold to about 5e-5 rad at 1 ms: docs/model.md), and the stiff speed servo of
+the fast drive is stable only where its damping is integrated implicitly. (MuJoCo's
+``discrete``, which solves the closures in the same metric as that damping, holds them
+3 to 500 times tighter on steps of the screw's command, at about 30 % more per step:
+docs/fidelity-fast.md.)"""
+
+FAST_DRIVE_DROOP = 1e-3
+"""The fast drive's speed droop at the motor's torque limit, as a fraction of the rated
+speed. Its servo is proportional, force kv (c - w) with w = (w_screw - w_hull) . n, and
+kv = max_torque / (droop x rated speed) (57 N m s for the bundled vehicle): the droop is
+Q / kv, at 1000 rpm 0.018 rad/s of 104.7 for the 1 N m of the free vehicle at speed and
+0.057 rad/s (0.05 %) for the 3.25 N m of the clamped screw in still water. Why not the full model's PI (``intvelocity``): a site transmission's length is
+a rotation angle wrapped to +/- pi, and the screw turns continuously, so the integral of
+the speed error cannot be formed from it."""
+
+
+def fast_drive_gain(params: VehicleParams) -> float:
+    """The fast drive's speed-servo gain kv (N m s/rad): see :data:`FAST_DRIVE_DROOP`."""
+    d = params.drive
+    return d.max_torque / (FAST_DRIVE_DROOP * d.rated_speed_rpm * RPM)
+
+
+def fast_drive_lag(params: VehicleParams) -> float:
+    """The time constant (s) of the fast drive's command filter, c' = (ctrl - c) / T:
+    T = 2 / omega with omega = 2 pi ``speed_loop_hz``, so that the fast drive lags a
+    ramp of the speed command by the same 2 / omega as the full model's critically
+    damped PI loop (double pole at -omega), 15.9 ms for the bundled 20 Hz loop."""
+    return 2.0 / (2 * np.pi * params.drive.speed_loop_hz)
 
 
 def _quat(R: np.ndarray) -> np.ndarray:
@@ -152,9 +202,10 @@ def build_spec(
     spec.compiler.autolimits = True
     spec.meshdir = MESH_DIR
 
+    fast = p.simulation.fidelity == "fast"
     opt = spec.option
     opt.timestep = p.simulation.timestep
-    opt.integrator = _INTEGRATORS[p.simulation.integrator]
+    opt.integrator = _INTEGRATORS[FAST_INTEGRATOR if fast else p.simulation.integrator]
     opt.gravity = [0.0, 0.0, -p.water.gravity]
     opt.density = 0.0  # MuJoCo's fluid model off: the hydro hooks own the water
     opt.viscosity = 0.0
@@ -236,11 +287,14 @@ def build_spec(
     axial = -p.duct.offset
     duct = _add_body(platform, geo.bodies[N.DUCT], visual)
     duct.add_site(name=N.DUCT_CENTRE, pos=[0.0, 0.0, axial], size=[0.01, 0, 0], group=4)
+    d = p.drive
     screw = _add_body(duct, geo.bodies[N.SCREW], visual)
     _hinge(screw, N.SCREW_JOINT, u)
     screw.add_site(name=N.SCREW_CENTRE, pos=[0.0, 0.0, axial], size=[0.01, 0, 0], group=4)
 
-    d = p.drive
+    if fast:
+        return _fast_drive(spec, p, geo, visual, hull, screw, q_w, v0)
+
     shaft = _add_body(hull, geo.bodies[N.SHAFT], visual, pos=geo.centre, quat=q_w)
     _hinge(shaft, N.SHAFT_JOINT, u, d.shaft_armature)
     cross = _add_body(shaft, geo.bodies[N.CROSS], visual)
@@ -248,26 +302,7 @@ def build_spec(
     yoke = _add_body(cross, geo.bodies[N.YOKE], visual)
     _hinge(yoke, N.YOKE_JOINT, [0.0, 1.0, 0.0], d.yoke_armature)
 
-    solref = [p.simulation.closure_solref_steps * p.simulation.timestep, 1.0]
-    solimp = list(p.simulation.closure_solimp)
-
-    def weld(name, body1, body2, anchor_in_body2):
-        # data: anchor (in body2), relpose pos, relpose quat (zeros: from qpos0),
-        # torquescale. The model is authored assembled, so qpos0 is consistent.
-        data = np.zeros(12)
-        data[0:3] = anchor_in_body2
-        data[10] = 1.0
-        spec.add_equality(
-            name=name,
-            type=mujoco.mjtEq.mjEQ_WELD,
-            objtype=mujoco.mjtObj.mjOBJ_BODY,
-            name1=body1,
-            name2=body2,
-            data=data,
-            solref=solref,
-            solimp=solimp,
-        )
-
+    weld = _welds(spec, p)
     r_d = p.wrist.distal_radius
     for i in (1, 2):
         weld(N.WRIST_CLOSURES[i - 1], N.WRIST_BEARING[i], N.WRIST_PLATFORM, r_d * v0[i])
@@ -294,6 +329,98 @@ def build_spec(
     max_speed = d.max_speed_rpm * RPM
     screw_motor.ctrlrange = [-max_speed, max_speed]
     screw_motor.forcerange = [-d.max_torque, d.max_torque]
+
+    model = spec.compile()
+    spec.add_key(name=N.HOME, qpos=model.qpos0.copy(), ctrl=np.zeros(model.nu))
+    return spec
+
+
+def _welds(spec: mujoco.MjSpec, p: VehicleParams):
+    """``weld(name, body1, body2, anchor_in_body2)``: a loop-closure weld with the
+    closures' solref and solimp."""
+    solref = [p.simulation.closure_solref_steps * p.simulation.timestep, 1.0]
+    solimp = list(p.simulation.closure_solimp)
+
+    def weld(name, body1, body2, anchor_in_body2):
+        # data: anchor (in body2), relpose pos, relpose quat (zeros: from qpos0),
+        # torquescale. The model is authored assembled, so qpos0 is consistent.
+        data = np.zeros(12)
+        data[0:3] = anchor_in_body2
+        data[10] = 1.0
+        spec.add_equality(name=name, type=mujoco.mjtEq.mjEQ_WELD,
+                          objtype=mujoco.mjtObj.mjOBJ_BODY, name1=body1, name2=body2,
+                          data=data, solref=solref, solimp=solimp)
+
+    return weld
+
+
+def _fast_drive(spec, p: VehicleParams, geo: VehicleGeometry, visual, hull, screw, q_w,
+                v0) -> mujoco.MjSpec:
+    """The rest of the fast model (``fidelity = "fast"``): the wrist's two closures, the
+    drive's bodies without joints, the servos and the homokinetic screw motor.
+
+    The motor's rotor (``shaft_armature``) is left out. In the full model it is the
+    shaft hinge's armature, an inertia in joint space whose reaction never reaches the
+    hull (MuJoCo couples armature to no other joint); put into the screw's body it
+    would roll the hull against 2.6 times the spinning inertia that rolls it in the full
+    model (measured: 1.70 against 1.25 deg of roll in the smoke scenario's spin-up), and
+    as the screw hinge's armature it coupled the stiff servo's implicit damping into the
+    wrist's leg 1, whose closures, solved before that damping, opened (2.6e-2 rad on a
+    1000 rpm speed reversal, against 1.1e-3 without). So the hull feels what it feels in
+    the full model; the motor's torque lacks the rotor's share, shaft_armature x the
+    speed's rate, while the speed changes (docs/fidelity-fast.md)."""
+    # Rigid: the shaft with the hull, the yoke (welded to the screw in the full model)
+    # and the cross with the screw. All three frames are the wrist frame at O at home,
+    # as in the full model, so their masses sit where the full model has them.
+    _add_body(hull, geo.bodies[N.SHAFT], visual, pos=geo.centre, quat=q_w)
+    yoke = _add_body(screw, geo.bodies[N.YOKE], visual)
+    _add_body(yoke, geo.bodies[N.CROSS], visual)
+
+    weld = _welds(spec, p)
+    r_d = p.wrist.distal_radius
+    for i in (1, 2):
+        weld(N.WRIST_CLOSURES[i - 1], N.WRIST_BEARING[i], N.WRIST_PLATFORM, r_d * v0[i])
+
+    from auv_mj.model.actuators import add_servo_actuator
+
+    for i in range(3):
+        add_servo_actuator(
+            spec, N.WRIST_MOTORS[i], N.WRIST_ACTUATED[i], p.servo, p.simulation.timestep
+        )
+    d = p.drive
+    # Site transmission from the hull's wrist_centre to the screw's screw_centre (its z
+    # axis is the screw's axis n), gear -1 about z: the moment is (J_screw - J_hull)^T n,
+    # so the force tau is a torque +tau n on the screw and -tau n on the hull (an exact
+    # internal pair: no reaction on the duct or the wrist), and the actuator's velocity is
+    # the screw's spin relative to the hull, (w_screw - w_hull) . n, the speed a
+    # homokinetic shaft from the hull would turn at.
+    screw_motor = spec.add_actuator(name=N.SCREW_MOTOR, target=N.WRIST_CENTRE)
+    screw_motor.trntype = mujoco.mjtTrn.mjTRN_SITE
+    screw_motor.refsite = N.SCREW_CENTRE
+    screw_motor.gear = [0.0, 0.0, 0.0, 0.0, 0.0, -1.0]
+    # force = kv (act - w): a stiff proportional servo on the speed command filtered
+    # through act' = (ctrl - act) / T (filterexact; the speed command c is ``act``).
+    # kv's damping is integrated implicitly (implicitfast), so the servo is stable at
+    # any stiffness (kv dt / J = 95, far past any explicit limit), but only while it is
+    # not clamped: MuJoCo drops the implicit derivative of an actuator held at its
+    # forcerange. With a +-6 N m forcerange the motor limit-cycled at +-6 N m on the
+    # smoke scenario's ramp (0 to 600 rpm in 0.5 s, measured): the explicit force of a
+    # step, kv times the command's change in it (7 N m), passes the limit while the
+    # torque the step applies is 0.1 N m. So the fast motor has no torque limit; the
+    # filter keeps its torque at J c' + Q (docs/fidelity-fast.md: what this drops).
+    # actearly: the force of a step uses the filter's state at its end, so that the
+    # torque the step applies, kv (act - w) at the step's end (the damping is implicit),
+    # can be read from the state after it (Simulator.screw_motor_torque).
+    kv = fast_drive_gain(p)
+    screw_motor.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+    screw_motor.dynprm[0] = fast_drive_lag(p)
+    screw_motor.actearly = 1
+    screw_motor.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    screw_motor.gainprm[0] = kv
+    screw_motor.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+    screw_motor.biasprm[0:3] = [0.0, 0.0, -kv]
+    max_speed = d.max_speed_rpm * RPM
+    screw_motor.ctrlrange = [-max_speed, max_speed]
 
     model = spec.compile()
     spec.add_key(name=N.HOME, qpos=model.qpos0.copy(), ctrl=np.zeros(model.nu))

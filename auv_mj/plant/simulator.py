@@ -11,6 +11,13 @@ State conventions: the hull free joint's ``qpos`` is the world position of the h
 frame origin and its quaternion (w, x, y, z); its ``qvel`` is the world linear velocity
 and the body-frame angular velocity. Wrist angles are the actuated joint angles
 theta_i (rad) in the wrist base frame W (:mod:`auv_mj.kinematics.wrist`).
+
+Fidelity (``[simulation] fidelity``, :attr:`Simulator.fidelity`): the ``"fast"`` model
+has no shaft, cross or yoke joints and no drive closure (docs/fidelity-fast.md). Its
+simulator keeps the names the loop reads meaningful: ``_qadr``/``_vadr`` of
+``N.SHAFT_JOINT`` are the screw hinge's (the one joint of the drive), the drive's
+closure angle and weld error read 0, and :meth:`Simulator.shaft_speed` and
+:meth:`Simulator.screw_motor_torque` are the motor's speed and torque in both models.
 """
 
 from __future__ import annotations
@@ -140,6 +147,8 @@ class Simulator(Plant):
         geometry: derived geometry (meshes, masses, centre of buoyancy).
         wrist: the analytic wrist kinematics of the same mechanism.
         model, data: the MuJoCo model and data.
+        fidelity: ``"full"`` or ``"fast"``, the model's (it must be the parameters'
+            ``[simulation] fidelity``; docs/fidelity-fast.md).
     """
 
     def __init__(
@@ -178,19 +187,30 @@ class Simulator(Plant):
         def bid(name):
             return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
 
+        # The fast model (build.py, fidelity = "fast") has the screw hinge alone.
+        self.fidelity = "full" if jid(N.SHAFT_JOINT) >= 0 else "fast"
+        if self.fidelity != self.params.simulation.fidelity:
+            raise ValueError(
+                f"Simulator: the model is the {self.fidelity} one, the parameters say"
+                f" [simulation] fidelity = {self.params.simulation.fidelity!r}"
+            )
+        full = self.fidelity == "full"
+        drive = (N.SHAFT_JOINT, *N.DRIVE_PASSIVE) if full else (N.SCREW_JOINT,)
+        passive = (*N.WRIST_PASSIVE, *N.DRIVE_PASSIVE) if full else N.WRIST_PASSIVE
         self._qadr = {
             name: int(m.jnt_qposadr[jid(name)])
-            for name in (*N.WRIST_ACTUATED, *N.WRIST_PASSIVE, N.SHAFT_JOINT, *N.DRIVE_PASSIVE)
+            for name in (*N.WRIST_ACTUATED, *N.WRIST_PASSIVE, *drive)
         }
         self._vadr = {name: int(m.jnt_dofadr[jid(name)]) for name in self._qadr}
+        if not full:
+            # The drive's one joint stands for the shaft: its rate is the screw's spin
+            # relative to the duct (shaft_speed() is the motor's, relative to the hull).
+            self._qadr[N.SHAFT_JOINT] = self._qadr[N.SCREW_JOINT]
+            self._vadr[N.SHAFT_JOINT] = self._vadr[N.SCREW_JOINT]
         self.actuated_qpos = np.array([self._qadr[n] for n in N.WRIST_ACTUATED])
         self.actuated_dof = np.array([self._vadr[n] for n in N.WRIST_ACTUATED])
-        self.passive_qpos = np.array(
-            [self._qadr[n] for n in (*N.WRIST_PASSIVE, *N.DRIVE_PASSIVE)]
-        )
-        self.passive_dof = np.array(
-            [self._vadr[n] for n in (*N.WRIST_PASSIVE, *N.DRIVE_PASSIVE)]
-        )
+        self.passive_qpos = np.array([self._qadr[n] for n in passive])
+        self.passive_dof = np.array([self._vadr[n] for n in passive])
         self.body_ids = {
             name: bid(name)
             for name in (
@@ -278,6 +298,45 @@ class Simulator(Plant):
         mujoco.mj_forward(self.model, self.data)
         hooks.raise_pending()
 
+    def shaft_speed(self) -> float:
+        """The screw motor's speed (rad/s): what its speed loop holds at ``ctrl``.
+
+        Full model: the shaft's rate relative to the hull (``qvel`` of
+        ``N.SHAFT_JOINT``). Fast model: the screw's spin relative to the hull about its
+        axis, (w_screw - w_hull) . n = the screw hinge's rate plus the duct's own rate
+        about n (the motor's velocity, its moment row at the last position stage times
+        the current ``qvel``); the two differ by the duct's rotation about its axis
+        (its spin) and agree when the duct does not turn.
+        """
+        d = self.data
+        if self.fidelity == "full":
+            return float(d.qvel[self._vadr[N.SHAFT_JOINT]])
+        # the sparse moment row times qvel, summed in the row's order (a compiled twin
+        # that sums the same way gets the same float)
+        i = self.screw_motor_id
+        a = int(d.moment_rowadr[i])
+        w = 0.0
+        for k in range(a, a + int(d.moment_rownnz[i])):
+            w += float(d.actuator_moment[k]) * float(d.qvel[d.moment_colind[k]])
+        return w
+
+    def screw_motor_torque(self) -> float:
+        """The screw motor's torque (N m) in the last step, on the drive (its reaction on
+        the hull).
+
+        Full model: ``actuator_force`` of the screw motor. Fast model: kv (act - w),
+        the filtered command less the motor speed :meth:`shaft_speed`, both at the end
+        of the step: the stiff servo's damping is integrated implicitly, so the torque
+        a step applies is the force at the step's end, while ``actuator_force`` holds
+        the explicit force at its start (on a speed ramp that one reads kv times the
+        command's change in a step, e.g. 7 N m for 125 rad/s^2, where the screw takes
+        its inertia times 125, 0.08 N m)."""
+        d, i = self.data, self.screw_motor_id
+        if self.fidelity == "full":
+            return float(d.actuator_force[i])
+        kv = float(self.model.actuator_gainprm[i, 0])
+        return kv * (float(d.act[self.model.actuator_actadr[i]]) - self.shaft_speed())
+
     def wrist_motor_currents(self) -> np.ndarray:
         """The wrist motors' armature currents (A), a copy."""
         return self.data.act[self.wrist_current_slots].copy()
@@ -340,6 +399,9 @@ class Simulator(Plant):
         for i in (1, 2):
             Rd = self.body_rotation(N.WRIST_DISTAL[i])
             out.append(_small_angle(Rd @ v0[i], Rp @ v0[i]))
+        if self.fidelity == "fast":  # no drive loop: the yoke is part of the screw
+            out.append(0.0)
+            return np.array(out)
         a = self.body_rotation(N.YOKE)[:, 2]
         b = self.body_rotation(N.SCREW)[:, 2]
         out.append(_small_angle(a, b))
@@ -357,6 +419,9 @@ class Simulator(Plant):
         """Full relative-rotation error (rad) of each weld (bearing 2, bearing 3, drive)."""
         Rp = self.body_rotation(N.WRIST_PLATFORM)
         errs = [rotation_angle(self.body_rotation(N.WRIST_BEARING[i]), Rp) for i in (1, 2)]
+        if self.fidelity == "fast":  # no drive weld (the yoke is part of the screw)
+            errs.append(0.0)
+            return np.array(errs)
         errs.append(rotation_angle(self.body_rotation(N.YOKE), self.body_rotation(N.SCREW)))
         return np.array(errs)
 
@@ -372,10 +437,13 @@ class Simulator(Plant):
         joint and the screw hinge) start from ``guess`` and are projected onto the
         loop-closure constraints by Gauss-Newton on MuJoCo's equality residuals, with
         the actuated joints, the drive shaft and the hull fixed (docs/mujoco.md section 4).
+        In the fast model the screw hinge is the drive's one joint and stays as it is
+        (``shaft`` sets it).
 
         Args:
             theta: actuator angles (rad), as returned by ``wrist.ik``.
-            shaft: drive-shaft angle (rad); unchanged if None.
+            shaft: drive-shaft angle (rad); unchanged if None (fast model: the screw
+                hinge's angle).
             guess: ``"kinematics"`` starts from the analytic pose, ``"current"`` from
                 the passive joints as they are.
             R: the platform orientation that ``theta`` reaches, if known (it selects the
@@ -441,6 +509,8 @@ class Simulator(Plant):
             dist = hinge_angle(v0[i], probe, R_dist.T @ R @ probe)
             d.qpos[self._qadr[N.WRIST_MIDDLE[i]]] = mid
             d.qpos[self._qadr[N.WRIST_PLATFORM_JOINTS[i]]] = dist
+        if self.fidelity == "fast":
+            return  # no universal joint
         # Universal joint: Rz(shaft) Rx(cross) Ry(yoke) = R Rz(screw), an XYZ Euler
         # decomposition of M = Rz(shaft)^T R.
         s = d.qpos[self._qadr[N.SHAFT_JOINT]]

@@ -31,6 +31,7 @@ from typing import Any
 
 from auv_mj.base import paths
 from auv_mj.base.params import (
+    FIDELITIES,
     ParamsError,
     SimulationParams,
     VehicleParams,
@@ -119,9 +120,9 @@ _DEFAULT_LOG_RATE = 50.0  # Hz
 # Sections
 # --------------------------------------------------------------------------------------
 _TOP_KEYS = (
-    "schema_version", "name", "description", "duration_s", "timestep_s", "seed",
-    "clamped", "vehicle", "environment", "initial", "mission", "guidance", "controller",
-    "output", "expect", "tow", "sensors",
+    "schema_version", "name", "description", "duration_s", "timestep_s", "fidelity",
+    "seed", "clamped", "vehicle", "environment", "initial", "mission", "guidance",
+    "controller", "output", "expect", "tow", "sensors",
 )
 
 
@@ -135,6 +136,22 @@ def _flatten_overrides(ctx: FileContext, table: dict, prefix: str = "") -> dict[
         else:
             out[dotted] = value
     return out
+
+
+def _fidelity_override(ctx: FileContext, data: dict, overrides: dict[str, Any]) -> dict[str, Any]:
+    """The overrides with the top-level ``fidelity`` key as ``simulation.fidelity`` (so
+    that the resolved scenario, which writes the overrides, keeps it); unchanged without
+    the key. One of :data:`auv_mj.base.params.FIDELITIES`, and not in conflict with an
+    override of the same parameter."""
+    if "fidelity" not in data:
+        return overrides
+    fidelity = read_choice(ctx, "fidelity", data["fidelity"], FIDELITIES)
+    prior = overrides.get("simulation.fidelity", fidelity)
+    if prior != fidelity:
+        raise ctx.fail("fidelity", f"= {show_toml(fidelity)}: expected the same as"
+                                   f" vehicle.overrides simulation.fidelity ="
+                                   f" {show_toml(prior)} (or only one of the two)")
+    return {**overrides, "simulation.fidelity": fidelity}
 
 
 def _vehicle(ctx: FileContext, data: dict, timestep: Any) -> tuple[VehicleSpec, VehicleParams]:
@@ -157,7 +174,7 @@ def _vehicle(ctx: FileContext, data: dict, timestep: Any) -> tuple[VehicleSpec, 
     overrides_raw = raw.get("overrides", {})
     if not isinstance(overrides_raw, dict):
         raise ctx.fail("vehicle.overrides", f"= {show_toml(overrides_raw)}: expected a table")
-    overrides = _flatten_overrides(ctx, overrides_raw)
+    overrides = _fidelity_override(ctx, data, _flatten_overrides(ctx, overrides_raw))
     spec = VehicleSpec(params=source, overrides=overrides)
     try:
         params = load_params(spec.params_path())

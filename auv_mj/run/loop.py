@@ -291,7 +291,7 @@ class _Loop:
             depth = -float(d.xpos[sim.body_ids[N.HULL]][2])
             v = v - np.asarray(self._current.at(float(d.time), depth))
         u = float(R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2])  # R[:, 0] @ v
-        n_rev = float(d.qvel[self._shaft]) / (2.0 * math.pi)
+        n_rev = sim.shaft_speed() / (2.0 * math.pi)
         return roll, p, n_rev, u
 
     def _load_torque(self, sp: Setpoint, n_rev: float, u: float) -> np.ndarray | None:

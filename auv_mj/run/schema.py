@@ -197,7 +197,7 @@ class Scenario:
 
     Attributes:
         path: the file it was read from.
-        params: the vehicle parameters after overrides and ``timestep_s``.
+        params: the vehicle parameters after overrides, ``timestep_s`` and ``fidelity``.
     """
 
     path: Path
@@ -220,6 +220,14 @@ class Scenario:
     guidance: GuidanceSpec = field(default_factory=GuidanceSpec)
     tow: TowSpec | None = None  # [tow]: the surge speed held by a towing carriage
     sensors: dict[str, float] = field(default_factory=dict)  # [sensors]: SensorNoise
+
+    @property
+    def fidelity(self) -> str:
+        """The model's fidelity, ``"full"`` or ``"fast"``: the vehicle's ``[simulation]
+        fidelity``, which the file's top-level ``fidelity`` key sets (the loader writes it
+        into ``vehicle.overrides``, so the resolved scenario keeps it;
+        docs/fidelity-fast.md)."""
+        return self.params.simulation.fidelity
 
     @property
     def n_steps(self) -> int:

@@ -189,8 +189,7 @@ class _Sampler:
         def dof(name):
             return int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)])
 
-        self.shaft_dof = dof(N.SHAFT_JOINT)
-        self.screw_dof = dof(N.SCREW_JOINT)
+        self.screw_dof = sim._vadr[N.SCREW_JOINT]
         self.force_terms = getattr(sim, "force_terms", None)
         if not callable(self.force_terms):
             self.force_terms = None
@@ -306,8 +305,8 @@ class _Sampler:
               if trim is not None else (0.0, 0.0, 0.0)),
             duct_rate,
             loop.cmd["screw_rpm"], loop.cmd["screw_rpm"] * RPM,
-            float(d.qvel[self.shaft_dof]), float(d.qvel[self.screw_dof]),
-            float(d.actuator_force[sim.screw_motor_id]),
+            sim.shaft_speed(), float(d.qvel[self.screw_dof]),
+            sim.screw_motor_torque(),
             float(closure[0]), float(closure[1]), float(max(closure[0], closure[1])),
             float(closure[2]),
             *self.current(t, depth),

@@ -94,6 +94,18 @@ AUV_EXPORT long auv_loop_sizes(long out[2]) {
   return 2;
 }
 
+/* Simulator.shaft_speed: the screw motor's speed (rad/s); in the fast model the
+ * motor's sparse moment row times qvel, summed in the row's order. */
+static double shaft_speed(const auv_loop_t* L, const mjData* d) {
+  const auv_loop_cfg_t* c = &L->cfg;
+  if (!c->shaft_moment) return d->qvel[c->shaft_dof];
+  const int i = c->screw_ctrl, a = d->moment_rowadr[i];
+  double w = 0.0;
+  for (int k = a; k < a + d->moment_rownnz[i]; k++)
+    w += d->actuator_moment[k] * d->qvel[d->moment_colind[k]];
+  return w;
+}
+
 /* _Loop.measure: (roll, roll rate, screw speed rev/s, surge through the water). */
 static void measure(const auv_loop_t* L, const mjData* d, double out[4]) {
   const auv_loop_cfg_t* c = &L->cfg;
@@ -112,7 +124,7 @@ static void measure(const auv_loop_t* L, const mjData* d, double out[4]) {
   }
   out[0] = roll;
   out[1] = p;
-  out[2] = d->qvel[c->shaft_dof] / (2.0 * AUV_CTL_PI);
+  out[2] = shaft_speed(L, d) / (2.0 * AUV_CTL_PI);
   out[3] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2]; /* R[:, 0] @ v */
 }
 

@@ -27,6 +27,8 @@ typedef struct {
   /* model addresses */
   int hull_body, platform_body, centre_site, duct_site;
   int shaft_dof, screw_ctrl, free_dof; /* free_dof < 0: the hull is clamped */
+  int shaft_moment; /* 1: the motor's speed is its moment row times qvel (the fast
+                     * model, Simulator.shaft_speed); 0: qvel[shaft_dof] */
   int wrist_ctrl[3], wrist_qpos[3], wrist_dof[3], wrist_act[3];
   int n_group, group[AUV_LOOP_MAX_GROUP], prox[3];
   /* switches (0/1) */

@@ -53,7 +53,7 @@ class LoopConfig(ctypes.Structure):
 
     _fields_ = [
         ("hull_body", _i), ("platform_body", _i), ("centre_site", _i), ("duct_site", _i),
-        ("shaft_dof", _i), ("screw_ctrl", _i), ("free_dof", _i),
+        ("shaft_dof", _i), ("screw_ctrl", _i), ("free_dof", _i), ("shaft_moment", _i),
         ("wrist_ctrl", _i * 3), ("wrist_qpos", _i * 3), ("wrist_dof", _i * 3),
         ("wrist_act", _i * 3),
         ("n_group", _i), ("group", _i * MAX_GROUP), ("prox", _i * 3),
@@ -193,6 +193,7 @@ class CompiledLoop:
         c.shaft_dof = py._shaft
         c.screw_ctrl = int(sim.screw_motor_id)
         c.free_dof = -1 if sim._free_dof is None else int(sim._free_dof)
+        c.shaft_moment = int(getattr(sim, "fidelity", "full") != "full")
         ctrl = servo._ctrl if servo is not None else py.drive._pd._ctrl
         c.wrist_ctrl[:] = [int(x) for x in ctrl]
         c.wrist_qpos[:] = [int(x) for x in sim.actuated_qpos]
