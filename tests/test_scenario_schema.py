@@ -458,5 +458,7 @@ def test_the_complete_example_in_the_schema_reference_loads(tmp_path):
     path.write_text(block)
     sc = load_scenario(path)
     assert sc.name == "turn_demo" and len(sc.mission) == 2 and len(sc.expect) == 1
-    assert sc.vehicle.overrides == {"hull.buoyancy_ratio": 1.01, "wrist.alpha2_deg": 85.0}
+    # (the top-level fidelity key travels as a vehicle override: docs/fidelity-fast.md)
+    assert sc.vehicle.overrides == {"hull.buoyancy_ratio": 1.01, "wrist.alpha2_deg": 85.0,
+                                    "simulation.fidelity": "full"}
     assert isinstance(sc.mission[1].delta_d_deg, Sine)
