@@ -73,6 +73,8 @@ def _peak_rss_mb(scenario: Path, duration: float, out: Path) -> tuple[float, dic
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc (Linux)")
+@pytest.mark.slow  # process RSS on a shared machine: once 11 MB of noise in a clean-clone
+# CI run (the other runs: -3 MB); the bounded row store is held deterministically below
 def test_a_run_ten_times_longer_peaks_at_the_same_memory(tmp_path):
     """The bundled guided survey, logged at 1 kHz so that a short run has many rows,
     with rerun and the report (everything `auv-mj run` does): 300 samples against 3000.
