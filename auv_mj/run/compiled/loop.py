@@ -118,21 +118,12 @@ def supported(sim, scenario) -> str | None:
         return "a hook of the model runs in Python"
     if any(v > 0.0 for v in scenario.sensors.values()):
         return "the trim reads noisy sensors (numpy's generator)"
-    if len(_group(sim)) > MAX_GROUP:
-        return "more wrist bodies than the compiled loop holds"
     if scenario.guided is not None:
         period = 1.0 / scenario.guidance.rate_hz
         k = round(period / scenario.timestep_s)
         if abs(k * scenario.timestep_s - period) > 1e-9 * period or k % scenario.control_every:
             return "the guidance period is not a whole number of control periods"
     return None
-
-
-def _group(sim) -> list[int]:
-    b = sim.body_ids
-    names = [N.WRIST_PLATFORM, N.DUCT, N.SCREW, N.YOKE, *N.WRIST_DISTAL,
-             *[x for x in N.WRIST_BEARING if x]]
-    return [b[x] for x in names]
 
 
 @dataclass
@@ -146,9 +137,6 @@ class _DriveView:
         drive = self.loop.py.drive
         drive._sat = int(self.loop.state.drive_sat)
         return drive.signals()
-
-    def current_fraction(self) -> float:
-        return self.loop.py.drive.current_fraction()
 
 
 class CompiledLoop:
@@ -200,6 +188,8 @@ class CompiledLoop:
         c.wrist_dof[:] = [int(x) for x in sim.actuated_dof]
         c.wrist_act[:] = [int(x) for x in sim.wrist_current_slots]
         group = [int(x) for x in py._group]
+        if len(group) > MAX_GROUP:  # (fixed by the model's names: loop.h holds 16)
+            raise ValueError(f"{len(group)} wrist bodies: loop.h holds {MAX_GROUP}")
         c.n_group = len(group)
         c.group[: len(group)] = group
         c.group_mass[: len(group)] = py._group_mass_list

@@ -12,7 +12,6 @@ inverse kinematics, the tilt and rate limits) stays Python, once per control ste
 from __future__ import annotations
 
 import ctypes
-import math
 
 from auv_mj.plant import hooks, native
 from auv_mj.run.compiled.servo import CompiledServo
@@ -82,7 +81,7 @@ class CompiledRamp:
         r.theta1[:] = [float(x) for x in drive._theta1]
         r.rate[:] = [float(x) for x in drive._rate]
         r.t0 = float(drive._t0)
-        r.period = float(drive._period) if math.isfinite(drive._period) else math.inf
+        r.period = float(drive._period)  # inf until the first command: hold theta1
 
     def run(self, n: int) -> int:
         """``n`` substeps; the number taken (fewer when MuJoCo flagged the state
