@@ -184,7 +184,7 @@ def test_a_campaign_submitted_to_a_separately_started_scheduler_and_workers(tmp_
 def test_a_signal_on_sweep_jobs_2_leaves_no_worker_process(tmp_path, sig, group):
     out = tmp_path / "sweep"
     proc = subprocess.Popen([*AUV, "sweep", "smoke", "--set", "controller.trim=false,true",
-                             "--duration", "4", "--jobs", "2", "--out", str(out)],
+                             "--duration", "30", "--jobs", "2", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
