@@ -12,8 +12,12 @@ reference), and, side by side in the same run, bare ``mj_step`` of the same mode
 hooks, no controller) per physics step and the ratio of the environment's cost per
 physics step to it.
 
+``--fidelity fast`` loads the tasks with ``task_kwargs={"fidelity": "fast"}`` (the
+homokinetic drive with implicitfast: docs/fidelity-fast.md); ``both`` runs each task
+at both fidelities, one after the other in the same process.
+
 Usage: ``python benchmarks/env_steps.py [--steps 200] [--python-hook]
-[--control-timestep 0.05] [--action-scale 0.5]``.
+[--control-timestep 0.05] [--action-scale 0.5] [--fidelity full|fast|both]``.
 """
 
 from __future__ import annotations
@@ -27,10 +31,11 @@ from auv_mj import envs
 
 
 def measure(task: str, mode: str, steps: int, *, native, control_timestep: float,
-            action_scale: float) -> dict:
+            action_scale: float, fidelity: str = "full") -> dict:
     env = envs.load(
         task,
-        {"random": 0, "action_mode": mode, "time_limit": 1e9, "native": native},
+        {"random": 0, "action_mode": mode, "time_limit": 1e9, "native": native,
+         "fidelity": fidelity},
         {"control_timestep": control_timestep},
     )
     spec = env.action_spec()
@@ -75,21 +80,26 @@ def main() -> None:
     ap.add_argument("--python-hook", action="store_true",
                     help="force the Python reference hydro hook (default: compiled if available)")
     ap.add_argument("--tasks", nargs="*", default=list(envs.ALL_TASKS))
+    ap.add_argument("--fidelity", choices=("full", "fast", "both"), default="full",
+                    help="the model (docs/fidelity-fast.md); both: one after the other")
     args = ap.parse_args()
+    fidelities = ("full", "fast") if args.fidelity == "both" else (args.fidelity,)
     native = False if args.python_hook else None
 
     print(f"control timestep {args.control_timestep} s, {args.steps} agent steps per run, "
           f"random actions x {args.action_scale}")
-    print(f"{'task':16s} {'mode':4s} {'steps/s':>8s} {'phys/s':>8s} {'ms/step':>8s} "
+    print(f"{'task':16s} {'fid':4s} {'mode':4s} {'steps/s':>8s} {'phys/s':>8s} {'ms/step':>8s} "
           f"{'x real':>7s} {'hook':>6s} {'resets':>6s} {'bare us':>8s} {'ratio':>6s}")
     for task in args.tasks:
-        for mode in envs.ACTION_MODES:
-            r = measure(task, mode, args.steps, native=native,
-                        control_timestep=args.control_timestep,
-                        action_scale=args.action_scale)
-            print(f"{task:16s} {mode:4s} {r['steps_per_s']:8.1f} {r['physics_steps_per_s']:8.0f} "
-                  f"{r['ms_per_step']:8.2f} {r['realtime']:7.2f} {r['hook']:>6s} "
-                  f"{r['resets']:6d} {r['bare_us']:8.1f} {r['ratio']:6.2f}", flush=True)
+        for fidelity in fidelities:
+            for mode in envs.ACTION_MODES:
+                r = measure(task, mode, args.steps, native=native,
+                            control_timestep=args.control_timestep,
+                            action_scale=args.action_scale, fidelity=fidelity)
+                print(f"{task:16s} {fidelity:4s} {mode:4s} {r['steps_per_s']:8.1f} "
+                      f"{r['physics_steps_per_s']:8.0f} {r['ms_per_step']:8.2f} "
+                      f"{r['realtime']:7.2f} {r['hook']:>6s} {r['resets']:6d} "
+                      f"{r['bare_us']:8.1f} {r['ratio']:6.2f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,11 @@ controllers, no logging), as ``mj_step(m, d, nstep)`` from the scenario's initia
 state, best of ``--repeats``; then each loop's cost per physics step and its ratio to
 the bare step.
 
-Usage: ``python benchmarks/scenario_speed.py [NAME ...] [--duration 5] [--repeats 2]``.
+``--fidelity fast`` runs every scenario with ``[simulation] fidelity = "fast"`` (the
+homokinetic drive with implicitfast: docs/fidelity-fast.md), the bare step likewise.
+
+Usage: ``python benchmarks/scenario_speed.py [NAME ...] [--duration 5] [--repeats 2]
+[--fidelity full|fast]``.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from auv_mj.base.params import with_overrides
 from auv_mj.run.loader import bundled_scenarios, load_scenario
 from auv_mj.run.loop import build_simulator, simulate
 
@@ -30,6 +35,8 @@ def main() -> None:
     ap.add_argument("names", nargs="*", help="bundled scenario names (default: all)")
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--fidelity", choices=("full", "fast"), default=None,
+                    help="override [simulation] fidelity (default: each scenario's own)")
     args = ap.parse_args()
     files = [p for p in bundled_scenarios() if not args.names or p.stem in args.names]
     print(f"{'scenario':24s} {'kind':7s} {'step ms':>7s} {'ctl Hz':>6s}"
@@ -37,6 +44,9 @@ def main() -> None:
           f" {'bare us':>8s} {'C/bare':>6s} {'py/bare':>7s}")
     for path in files:
         sc = load_scenario(path, duration=args.duration, rerun=False, report=False)
+        if args.fidelity is not None:
+            sc = sc.replace(params=with_overrides(
+                sc.params, {"simulation.fidelity": args.fidelity}))
         best = {True: float("inf"), False: float("inf")}
         bare = float("inf")
         for _ in range(args.repeats):
