@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 import trimesh
@@ -313,6 +313,14 @@ class VehicleGeometry:
 
     @classmethod
     def from_params(cls, p: VehicleParams) -> "VehicleGeometry":
+        """The geometry of ``p``: a pure function of the parameters, so it is built once
+        per process for equal parameters (the meshes' mass properties cost about 70 ms,
+        once per simulator otherwise) and shared; its arrays are read-only, so that no
+        holder can change what another one sees."""
+        return _geometry_of(p)
+
+    @classmethod
+    def _build(cls, p: VehicleParams) -> "VehicleGeometry":
         N = _names()
         wrist = SphericalWrist(p.wrist.alpha1, p.wrist.alpha2)
         w = p.wrist
@@ -416,6 +424,9 @@ class VehicleGeometry:
             name=N.HULL, mesh=shape.mesh, mass=m_hull, com=hull_com, inertia=shape.inertia,
             rgba=_HULL,
         )
+        for a in (centre, *(b.com for b in bodies.values()),
+                  *(b.inertia for b in bodies.values()), *(c for _, c in appendages.values())):
+            a.flags.writeable = False
         return cls(params=p, wrist=wrist, centre=centre, bodies=bodies,
                    appendages=appendages)
 
@@ -472,6 +483,12 @@ class VehicleGeometry:
             pos = b.com if name == N.HULL else self.centre + R_BODY_WRIST @ b.com
             total += b.mass * pos
         return total / self.total_mass
+
+
+@lru_cache(maxsize=16)
+def _geometry_of(p: VehicleParams) -> VehicleGeometry:
+    # A study varies a few parameters over many runs: a small cache holds the recent.
+    return VehicleGeometry._build(p)
 
 
 def _names():
