@@ -208,8 +208,11 @@ def test_a_signal_on_sweep_jobs_2_leaves_no_worker_process(tmp_path, sig, group)
 
 def test_sigterm_on_a_serial_sweep_leaves_no_failed_run(tmp_path):
     out = tmp_path / "sweep"
+    # 60 s simulated: the first run must still be running 0.5 s after it starts (the
+    # compiled loop runs smoke at 10-20x real time: a 4 s run could finish first); the
+    # signal ends it long before, so the length costs nothing
     proc = subprocess.Popen([*AUV, "sweep", "smoke", "--set", "controller.trim=false,true",
-                             "--duration", "4", "--out", str(out)],
+                             "--duration", "60", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         _wait(lambda: _marker(out, "0000") is not None, 60, "the first run to start")
