@@ -148,13 +148,14 @@ def cascade_turning(p, t1: float, half_sigma: float, k: float) -> float:
     stalled = abs(math.atan(t1) - p.duct.fin_pitch) > p.hydro.fin_stall
     g = lambda d: d - half_sigma * _section_ct(p, t1 - 0.5 * d, k, stalled)
     grid = np.linspace(0.0, span, 201)
-    vals = [g(d) * math.copysign(1.0, span) for d in grid]
-    if vals[0] >= 0.0:
+    sense = math.copysign(1.0, span)
+    if g(grid[0]) * sense >= 0.0:
         return 0.0
-    for i in range(1, len(grid)):
-        if vals[i] >= 0.0:
+    for i in range(1, len(grid)):  # evaluated up to the first sign change only
+        value = g(grid[i]) * sense
+        if value >= 0.0:
             a, b = sorted((grid[i - 1], grid[i]))
-            return brentq(g, a, b, xtol=1e-15, rtol=1e-14) if vals[i] > 0.0 else grid[i]
+            return brentq(g, a, b, xtol=1e-15, rtol=1e-14) if value > 0.0 else grid[i]
     return span  # the flow leaves along the fins
 
 
