@@ -162,3 +162,31 @@ def test_fast_fidelity_agrees(tmp_path, name):
         assert sim.fidelity == "fast"
     finally:
         sim.close()
+
+
+def test_compiled_runs_log_through_the_compiled_row(monkeypatch):
+    # the comparisons above hold the C row (auv_mj/control/_c/row.c) to the Python
+    # sampler only if the compiled run logs through it: every row, none in Python
+    from auv_mj.run.compiled.loop import CompiledRow
+    from auv_mj.run.telemetry import _Sampler
+
+    calls = {"c": 0, "py": 0}
+    read, row = CompiledRow.read, _Sampler.row
+
+    def counted_read(self):
+        calls["c"] += 1
+        return read(self)
+
+    monkeypatch.setattr(CompiledRow, "read", counted_read)
+    sc = load_scenario(bundled_scenarios()[0], duration=0.1, rerun=False, report=False)
+    fast = simulate(sc, compiled=True)
+    assert calls["c"] == fast.samples > 1
+
+    def counted_row(self, loop):  # a replaced row is what the run logs (in Python)
+        calls["py"] += 1
+        return row(self, loop)
+
+    monkeypatch.setattr(_Sampler, "row", counted_row)
+    again = simulate(sc, compiled=True)
+    assert calls["py"] == again.samples and calls["c"] == fast.samples
+    assert np.array_equal(np.asarray(again.data), np.asarray(fast.data), equal_nan=True)

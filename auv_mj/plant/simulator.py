@@ -378,9 +378,11 @@ class Simulator(Plant):
         return d.xpos[hull], R, d.qvel[f: f + 3], d.qvel[f + 3: f + 6]
 
     def platform_rotation(self) -> np.ndarray:
-        """Platform orientation R in the wrist base frame W (comparable with ``wrist.fk``)."""
-        R_world_W = self.hull_rotation() @ R_BODY_WRIST
-        return R_world_W.T @ self.body_rotation(N.WRIST_PLATFORM)
+        """Platform orientation R in the wrist base frame W (comparable with ``wrist.fk``):
+        ``R_BODY_WRIST^T hull^T platform``, in scalar sums (:func:`platform_in_w`)."""
+        xmat = self.data.xmat
+        return np.array(platform_in_w(xmat[self.body_ids[N.HULL]].tolist(),
+                                      xmat[self.body_ids[N.WRIST_PLATFORM]].tolist()))
 
     def thrust_axis_world(self) -> np.ndarray:
         """Unit duct/thrust axis n in the world frame."""
@@ -393,19 +395,30 @@ class Simulator(Plant):
         link and the same axis carried by the platform; for the drive, the angle
         between the yoke's output axis and the screw's axis. All zero when closed.
         """
-        Rp = self.body_rotation(N.WRIST_PLATFORM)
-        v0 = self.wrist.v(np.eye(3))
+        # scalar sums in index order (numpy's matmul and norm would round as BLAS
+        # does; the compiled row, auv_mj/control/_c/row.c, repeats these)
+        xmat, ids = self.data.xmat, self.body_ids
+        p = xmat[ids[N.WRIST_PLATFORM]].tolist()
+        v0 = self.closure_axes()
         out = []
         for i in (1, 2):
-            Rd = self.body_rotation(N.WRIST_DISTAL[i])
-            out.append(_small_angle(Rd @ v0[i], Rp @ v0[i]))
+            out.append(_small_angle(_mat_vec(xmat[ids[N.WRIST_DISTAL[i]]].tolist(), v0[i]),
+                                    _mat_vec(p, v0[i])))
         if self.fidelity == "fast":  # no drive loop: the yoke is part of the screw
             out.append(0.0)
             return np.array(out)
-        a = self.body_rotation(N.YOKE)[:, 2]
-        b = self.body_rotation(N.SCREW)[:, 2]
-        out.append(_small_angle(a, b))
+        y, s = xmat[ids[N.YOKE]].tolist(), xmat[ids[N.SCREW]].tolist()
+        out.append(_small_angle((y[2], y[5], y[8]), (s[2], s[5], s[8])))
         return np.array(out)
+
+    def closure_axes(self) -> list[list[float]]:
+        """The platform joints' axes v_i0 at the home orientation (``wrist.v(I)``, in
+        the platform frame), the rows :meth:`closure_angles` carries by the distal links
+        and the platform; computed once."""
+        v0 = getattr(self, "_closure_axes", None)
+        if v0 is None:
+            v0 = self._closure_axes = self.wrist.v(np.eye(3)).tolist()
+        return v0
 
     def closure_residual(self) -> float:
         """Largest equality-constraint violation (m for welds' position rows, rad for
@@ -524,6 +537,31 @@ class Simulator(Plant):
         d.qpos[self._qadr[N.SCREW_JOINT]] = screw
 
 
-def _small_angle(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle between two unit vectors, accurate for tiny angles."""
-    return math.atan2(float(np.linalg.norm(cross3(a, b))), float(a @ b))
+def _small_angle(a, b) -> float:
+    """Angle between two unit vectors (3-sequences of floats), accurate for tiny angles:
+    atan2(|a x b|, a . b), each sum left to right."""
+    cx, cy, cz = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz),
+                      a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+def _mat_vec(R, v) -> list[float]:
+    """R @ v for a row-major 3x3 ``R`` (9 floats) and a 3-sequence, each sum left to
+    right."""
+    return [R[3 * i] * v[0] + R[3 * i + 1] * v[1] + R[3 * i + 2] * v[2] for i in range(3)]
+
+
+_BODY_WRIST = R_BODY_WRIST.reshape(-1).tolist()
+
+
+def platform_in_w(h, p) -> list[list[float]]:
+    """The platform's orientation in the wrist base frame W, ``R_BODY_WRIST^T hull^T
+    platform``, from the hull's and the platform's world orientations (row-major, 9
+    floats each, as ``data.xmat`` holds them): M = hull^T platform, then
+    R_BODY_WRIST^T M, each entry a sum of three products left to right (the compiled
+    row repeats it, auv_mj/control/_c/row.c)."""
+    M = [[h[i] * p[j] + h[3 + i] * p[3 + j] + h[6 + i] * p[6 + j] for j in range(3)]
+         for i in range(3)]
+    B = _BODY_WRIST
+    return [[B[i] * M[0][j] + B[3 + i] * M[1][j] + B[6 + i] * M[2][j] for j in range(3)]
+            for i in range(3)]

@@ -88,8 +88,9 @@ class Health:
                 f" is {m.stat.meaninertia:.3g}; a vehicle parameter is probably far"
                 " out of scale)")
 
-    def check_row(self, row: list[float]) -> None:
-        """A logged row's attitude and loop closures."""
+    def check_row(self, row) -> None:
+        """A logged row's attitude and loop closures (``row``: a list of floats, or
+        the compiled row's float array)."""
         t = row[0]
         if self.free:
             for i, what in ((self._roll, "roll"), (self._pitch, "pitch")):

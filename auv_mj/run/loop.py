@@ -33,7 +33,6 @@ from auv_mj.plant.simulator import Simulator
 from auv_mj.run.closed_loop import ClosedLoop, Task
 from auv_mj.run.flight import SimProbe
 from auv_mj.run.health import Health
-from auv_mj.run.metrics import GUIDANCE_COLUMNS
 from auv_mj.run.options import DRIVE_GAINS, servo_options
 from auv_mj.run.schema import Scenario
 from auv_mj.run.telemetry import Simulation, _Sampler
@@ -538,8 +537,7 @@ def simulate(
         rows = sampler.store(recorder)  # a SeriesStore: bounded memory, streams to disk
         report_every = max(1, n_steps // 200)
         unstable = [sim.data.warning[w] for w in _UNSTABLE]
-        n_base = len(names) - len(sampler.force_cols) - (
-            len(GUIDANCE_COLUMNS) if sampler.guided else 0)
+        head, tail = sampler.finite_slices()  # the force terms and the guidance may be NaN
         stop = scenario.guided is not None and scenario.guidance.stop_when_done
         stopped_at = None
         warnings = []
@@ -552,9 +550,19 @@ def simulate(
 
         health = Health(sim, names, free=not scenario.clamped)
 
+        # the compiled loop's rows are written in C (the same to the bit as
+        # sampler.row, the reference), into one array the store copies
+        reader = (fast.row_reader(sampler) if fast is not None and sampler.compiled_twin
+                  else None)
+
         def sample() -> None:
-            row = sampler.row(loop)
-            if not all(math.isfinite(x) for x in row[:n_base]):  # force terms may be NaN
+            if reader is not None:
+                row, finite = reader.read()
+            else:
+                row = sampler.row(loop)
+                finite = all(math.isfinite(x) for x in row[head]) and all(
+                    math.isfinite(x) for x in row[tail])
+            if not finite:
                 raise DivergenceError(f"non-finite state at t = {sim.data.time:.6g} s")
             health.check_row(row)
             rows.append(row)

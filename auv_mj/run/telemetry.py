@@ -2,6 +2,10 @@
 screw, closure, current and force terms (SI units, angles in degrees; the column
 names carry the unit).
 
+:meth:`_Sampler.row` is the readable reference; the compiled loop's rows are written by
+its C twin (``auv_mj/control/_c/row.c``, :class:`auv_mj.run.compiled.loop.CompiledRow`),
+the same to the bit.
+
 The rows go into a :class:`SeriesStore` as they are sampled, which holds a bounded
 number of them in memory and streams the rest to disk (and, in a run folder, to
 ``timeseries.csv``): a run's memory does not grow with its duration.
@@ -177,6 +181,21 @@ def _force_columns(terms: dict[str, Any]) -> list[tuple[str, str, int]]:
     return cols
 
 
+_BODY_WRIST = frames.R_BODY_WRIST.reshape(-1).tolist()
+
+
+def _thrust_angles(R) -> tuple[float, float, float]:
+    """:func:`auv_mj.base.frames.thrust_angles` of a platform orientation in W (3x3
+    nested floats), with ``R_BODY_WRIST R R_BODY_WRIST^T`` in scalar sums left to right
+    (the compiled row repeats them, auv_mj/control/_c/row.c)."""
+    B = _BODY_WRIST
+    X = [[B[3 * i] * R[0][j] + B[3 * i + 1] * R[1][j] + B[3 * i + 2] * R[2][j]
+          for j in range(3)] for i in range(3)]
+    Rb = [[X[i][0] * B[3 * j] + X[i][1] * B[3 * j + 1] + X[i][2] * B[3 * j + 2]
+           for j in range(3)] for i in range(3)]
+    return frames.thrust_angles_body(np.array(Rb))
+
+
 class _Sampler:
     """Reads one time-series row from the simulator and the loop's state."""
 
@@ -251,27 +270,39 @@ class _Sampler:
         return env.current.at(t, depth)
 
     def row(self, loop) -> list[float]:
+        """The row of the data's state and the loop's (a :class:`auv_mj.run.loop._Loop`,
+        or anything that answers the same names: the compiled loop's rows come from
+        its C twin, :class:`auv_mj.run.compiled.loop.CompiledRow`, the same to the bit).
+
+        The 3-vector and 3x3 products are scalar sums in index order, as the C row
+        forms them (numpy's matmul, dot and norm round as BLAS does)."""
         sim, d = self.sim, self.sim.data
         t = float(d.time)
         pos, R, v_world, w_body = sim.hull_state()
         roll, pitch, heading = hull_angles(R)
-        v_body = R.T @ v_world
+        h = R.reshape(-1).tolist()
+        v = v_world.tolist()
+        v_body = [h[i] * v[0] + h[3 + i] * v[1] + h[6 + i] * v[2] for i in range(3)]
         Rp = sim.platform_rotation()
-        dr, dd, spin = frames.thrust_angles(Rp)
-        n = Rp[:, 2]
+        Rl = Rp.tolist()
+        dr, dd, spin = _thrust_angles(Rl)
+        n = (Rl[0][2], Rl[1][2], Rl[2][2])
         sp = loop.setpoint
         if sp is not None:
             # the commanded axis at this instant (the set-point is at most a control
             # period old: continue it at its rate)
             rate = sp.axis_rate
-            n_ref = sp.R[:, 2] + rate * (t - sp.t)
-            n_ref = n_ref / np.linalg.norm(n_ref)
+            x = (sp.R[:, 2] + rate * (t - sp.t)).tolist()
+            norm = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+            n_ref = [x[0] / norm, x[1] / norm, x[2] / norm]
             n_des = sp.R_desired[:, 2]
+            ref_angles = _thrust_angles(sp.R.tolist())
             flags = (sp.condition, condition_number(sim.wrist, sim.wrist_angles, Rp),
                      float(sp.tilt_limited), float(sp.dexterity_limited),
                      float(sp.rate_limited), sp.t - sp.mission_time, sp.speed)
         else:
-            n_ref, rate, n_des = loop.R_ref[:, 2], np.zeros(3), loop.R_ref[:, 2]
+            n_ref, rate, n_des = loop.R_ref[:, 2], (0.0, 0.0, 0.0), loop.R_ref[:, 2]
+            ref_angles = loop.ref_angles
             flags = (math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 1.0)
         err = angle_deg(n_ref, n)
         perp, along = self.plane_error(n_ref, rate, n)
@@ -289,10 +320,11 @@ class _Sampler:
         depth = -float(pos[2])
         row = [
             t, float(pos[0]), float(pos[1]), float(pos[2]), depth, roll, pitch, heading,
-            *v_body.tolist(), *[float(x) for x in w_body], float(np.linalg.norm(v_world)),
+            *v_body, *[float(x) for x in w_body],
+            math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
             loop.cmd["delta_r_deg"], loop.cmd["delta_d_deg"], loop.cmd["duct_spin_rpm"],
             float(wrap_deg(math.degrees(loop.spin))),
-            math.degrees(loop.ref_angles[0]), math.degrees(loop.ref_angles[1]),
+            math.degrees(ref_angles[0]), math.degrees(ref_angles[1]),
             1.0 if loop.saturated else 0.0,
             math.degrees(dr), math.degrees(dd), math.degrees(spin), err,
             perp, along, angle_deg(n_des, n),
@@ -312,22 +344,49 @@ class _Sampler:
             *self.current(t, depth),
         ]
         if self.force_cols:
-            terms = self.force_terms()
-            flat: dict[str, list | None] = {}  # each term flattened once per row
-            for _, key, i in self.force_cols:
-                if key not in flat:
-                    value = terms.get(key)
-                    flat[key] = np.ravel(value).tolist() if value is not None else None
-                values = flat[key]
-                row.append(float(values[i]) if values is not None else math.nan)
+            row += self.force_values()
         if self.guided:
             row.extend(self.guidance_row(loop))
         if self.towed:
             row.append(loop.tow_force)
         if self.noisy:
-            r, p, u = loop.reading
-            row += [math.degrees(r), math.degrees(p), u]
+            row += self.sensor_row(loop)
         return row
+
+    def force_values(self) -> list[float]:
+        """The force-term columns of the hook's last call (NaN where a term is missing)."""
+        terms = self.force_terms()
+        flat: dict[str, list | None] = {}  # each term flattened once per row
+        out = []
+        for _, key, i in self.force_cols:
+            if key not in flat:
+                value = terms.get(key)
+                flat[key] = np.ravel(value).tolist() if value is not None else None
+            values = flat[key]
+            out.append(float(values[i]) if values is not None else math.nan)
+        return out
+
+    @staticmethod
+    def sensor_row(loop) -> list[float]:
+        """What the trim read (deg, deg/s, m/s)."""
+        r, p, u = loop.reading
+        return [math.degrees(r), math.degrees(p), u]
+
+    @property
+    def compiled_twin(self) -> bool:
+        """Whether the compiled row (:class:`auv_mj.run.compiled.loop.CompiledRow`) may
+        stand for :meth:`row`: it repeats this class's own, so not where a subclass
+        overrides it or it was replaced (a test's stand-in, which the run then logs)."""
+        return type(self).row is _REFERENCE_ROW
+
+    def finite_slices(self) -> tuple[slice, slice]:
+        """The columns that must be finite in a meaningful state, as two slices: all
+        but the force terms (NaN before the hook's first call) and the guidance (a
+        cross-track error may be NaN)."""
+        n, nf = len(self.columns), len(self.force_cols)
+        ng = len(GUIDANCE_COLUMNS) if self.guided else 0
+        head = n - nf - ng - int(self.towed) - 3 * int(self.noisy)
+        return slice(0, head), slice(head + nf + ng, n)
 
     @staticmethod
     def guidance_row(loop) -> list[float]:
@@ -339,3 +398,6 @@ class _Sampler:
                 r.cross_track, float(r.segment), float(r.survey), float(cmd.saturated),
                 float(cmd.cone_limited), float(cmd.rate_limited), float(cmd.speed_limited),
                 float(r.done)]
+
+
+_REFERENCE_ROW = _Sampler.row  # what the compiled row repeats

@@ -9,9 +9,13 @@ screw command) and the physics steps between two Python stops run in one foreign
 logged rows (the log period), the guidance of guided missions (their guidance period:
 the mission, autopilots and allocation stay Python) and progress reports.
 
-The object answers what :class:`auv_mj.run.telemetry._Sampler` reads off a ``_Loop``
-(``setpoint``, ``cmd``, ``spin``, ``trim_out``, ``drive.signals()``, ...), from the C
-state, so the rows are built by the same code on either path.
+The logged rows are written in C too (``auv_mj/control/_c/row.c``, through
+:class:`CompiledRow`: :meth:`CompiledLoop.row_reader`), from the data and the C state,
+the same to the bit as :class:`auv_mj.run.telemetry._Sampler`'s Python row (the
+reference; tests/test_compiled_row.py); the guidance columns stay the sampler's. The
+object also answers what the sampler reads off a ``_Loop`` (``setpoint``, ``cmd``,
+``spin``, ``trim_out``, ``drive.signals()``, ...), from the C state, so that the
+reference row can be built on either path.
 
 :func:`supported` says when a scenario can take this path: the native library is there,
 every hook of the model is compiled (no Python hook would run inside ``mj_step``), and
@@ -22,6 +26,7 @@ the trim reads no noisy sensors (the noise generator is numpy's). Otherwise
 from __future__ import annotations
 
 import ctypes
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -238,6 +243,7 @@ class CompiledLoop:
         self._m, self._d = m._address, sim.data._address
         self.drive = _DriveView(self)
         self._sp_cache: tuple[int, Setpoint] | None = None
+        self._readers: list[CompiledRow] = []
 
     # -- the Python side of a period ------------------------------------------------
     def guidance(self) -> None:
@@ -354,12 +360,21 @@ class CompiledLoop:
     def duct_rate(self) -> float:
         return self.py.duct_rate()
 
+    def row_reader(self, sampler) -> "CompiledRow":
+        """The logged row in C for ``sampler``'s columns (:class:`CompiledRow`), freed
+        with this loop."""
+        reader = CompiledRow(self, sampler)
+        self._readers.append(reader)
+        return reader
+
     def plant(self) -> "_CompiledPlant":
         """The plant :class:`auv_mj.run.closed_loop.ClosedLoop` steps for this loop, with
         the control task ``inline`` (one per run: it counts the steps from 0)."""
         return _CompiledPlant(self)
 
     def close(self) -> None:
+        for reader in getattr(self, "_readers", ()):  # they read the state: first
+            reader.close()
         ptr, self._ptr = getattr(self, "_ptr", None), None
         if ptr:
             self._lib.auv_loop_free(ptr)
@@ -388,3 +403,183 @@ class _CompiledPlant:
     def step(self, n: int) -> None:
         self.k = self.loop.run(self.k, self.k + n)
 
+
+
+# -- the logged row in C (auv_mj/control/_c/row.c) --------------------------------------
+ROW_BASE = 77  # row.h AUV_ROW_BASE: t_s .. current_z_m_s
+ROW_MAX_FORCES = 64  # row.h AUV_ROW_MAX_FORCES
+
+
+class RowConfig(ctypes.Structure):
+    """row.h ``auv_row_cfg_t``, field for field."""
+
+    _fields_ = [
+        ("hull_body", _i), ("platform_body", _i), ("free_dof", _i), ("distal", _i * 2),
+        ("yoke_body", _i), ("screw_body", _i),
+        ("wrist_qpos", _i * 3), ("wrist_dof", _i * 3), ("wrist_motor", _i * 3),
+        ("wrist_act", _i * 3),
+        ("screw_motor", _i), ("screw_dof", _i), ("shaft_dof", _i), ("fast", _i),
+        ("screw_actadr", _i), ("current_on", _i), ("n_force", _i), ("calls_slot", _i),
+        ("force_slot", _i * ROW_MAX_FORCES), ("tow_col", _i), ("ncols", _i),
+        ("home", _d * 3), ("gear", _d), ("screw_kv", _d), ("rest_rate", _d),
+        ("body_wrist", _d * 9), ("v0", _d * 6),
+        ("ref_angles", _d * 3), ("R_ref", _d * 9), ("theta_ref", _d * 3),
+    ]
+
+
+def _row_library() -> ctypes.CDLL:
+    lib = _library()
+    if not getattr(lib, "_auv_row_bound", False):
+        p = ctypes.c_void_p
+        lib.auv_row_new.restype = p
+        lib.auv_row_new.argtypes = [p, p, p, p, p, p]
+        lib.auv_row_free.argtypes = [p]
+        lib.auv_row_fill.restype = _i
+        lib.auv_row_fill.argtypes = [p, p, p]
+        lib.auv_row_plane.argtypes = [p, _i, p, p]
+        size = (ctypes.c_long * 1)()
+        lib.auv_row_sizes(size)
+        if size[0] != ctypes.sizeof(RowConfig):
+            raise native.NativeUnavailable(
+                "auv_mj/control/_c/row.h and auv_mj/run/compiled/loop.py disagree on"
+                f" auv_row_cfg_t's size: C {size[0]}, Python {ctypes.sizeof(RowConfig)}")
+        lib._auv_row_bound = True
+    return lib
+
+
+def _native_force_slots(sampler) -> tuple[list[int], int, object] | None:
+    """(terms slot of each force column, the CALLS slot, the raw terms array) when the
+    sampler's force terms are the simulator's compiled hook's (HydroHook.terms read
+    from its raw array), else None (the row's force columns then stay Python's)."""
+    from auv_mj.plant.hydro_hook import HydroHook
+
+    from auv_mj.plant.simulator import Simulator
+
+    hook = getattr(sampler.sim, "hydro", None)
+    bound = getattr(hook, "_native", None)
+    if (bound is None or type(hook).terms is not HydroHook.terms
+            or getattr(sampler.force_terms, "__func__", None) is not Simulator.force_terms):
+        return None
+    slots = {key: (o, n) for key, o, n in hook._term_slots}
+    out = []
+    for _, key, i in sampler.force_cols:
+        if key not in slots or i >= slots[key][1]:
+            return None
+        out.append(slots[key][0] + i)
+    return out, int(hook._calls_slot), bound.terms
+
+
+class CompiledRow:
+    """One time-series row per call, written by ``row.c`` from the data and the
+    compiled loop's state: :class:`auv_mj.run.telemetry._Sampler`'s row (its Python
+    ``row`` is the reference, the same to the bit), the guidance columns (and the force
+    terms, when the hook's are not the compiled hook's) filled in by the sampler.
+
+    Args:
+        loop: the compiled loop (its state, planner and force model are read; it frees
+            this reader when it closes).
+        sampler: the run's sampler (its columns and the Python-side columns).
+    """
+
+    def __init__(self, loop: "CompiledLoop", sampler):
+        self._lib = lib = _row_library()
+        self.loop, self.sampler = loop, sampler
+        sim, py = loop.sim, loop.py
+        m = sim.model
+        names = [c for c, _ in sampler.columns]
+        if names[ROW_BASE - 1] != "current_z_m_s":
+            raise ValueError("CompiledRow: the sampler's base columns are not row.h's")
+        c = self._cfg = RowConfig()
+        b = sim.body_ids
+        c.hull_body, c.platform_body = b[N.HULL], b[N.WRIST_PLATFORM]
+        c.free_dof = -1 if sim._free_dof is None else int(sim._free_dof)
+        c.distal[:] = [b[N.WRIST_DISTAL[1]], b[N.WRIST_DISTAL[2]]]
+        fast = sim.fidelity == "fast"
+        c.yoke_body, c.screw_body = (-1, -1) if fast else (b[N.YOKE], b[N.SCREW])
+        c.wrist_qpos[:] = [int(x) for x in sim.actuated_qpos]
+        c.wrist_dof[:] = [int(x) for x in sim.actuated_dof]
+        c.wrist_motor[:] = [int(x) for x in sim.wrist_motor_ids]
+        c.wrist_act[:] = [int(x) for x in sim.wrist_current_slots]
+        i = int(sim.screw_motor_id)
+        c.screw_motor, c.screw_dof = i, int(sampler.screw_dof)
+        c.shaft_dof = int(sim._vadr[N.SHAFT_JOINT])
+        c.fast = int(fast)
+        c.screw_actadr = int(m.actuator_actadr[i])
+        c.screw_kv = float(m.actuator_gainprm[i, 0])
+        env = sampler.env
+        c.current_on = int(env is not None and bool(env.switches.current))
+        terms = None
+        n_force = len(sampler.force_cols)
+        native_forces = _native_force_slots(sampler) if n_force else None
+        if native_forces is not None and n_force <= ROW_MAX_FORCES:
+            slots, c.calls_slot, terms = native_forces
+            c.n_force = n_force
+            c.force_slot[:n_force] = slots
+        self._forces = None if c.n_force or not n_force else slice(ROW_BASE, ROW_BASE + n_force)
+        c.tow_col = names.index("tow_force_n") if sampler.towed else -1
+        c.ncols = len(names)
+        c.home[:] = [float(x) for x in sim.wrist.home_theta()]
+        c.gear = float(py.drive._gear)
+        c.rest_rate = float(sampler.plane_error.rest_rate)
+        c.body_wrist[:] = [float(x) for x in frames.R_BODY_WRIST.reshape(-1)]
+        v0 = sim.closure_axes()
+        c.v0[:] = [float(x) for x in (*v0[1], *v0[2])]
+        c.ref_angles[:] = [float(x) for x in py.ref_angles]
+        c.R_ref[:] = [float(x) for x in np.asarray(py.R_ref).reshape(-1)]
+        c.theta_ref[:] = [float(x) for x in py.theta_ref]
+        self._terms = terms  # kept alive with the reader
+        P, I = loop._P, loop._I
+        ptr = lib.auv_row_new(ctypes.byref(c), ctypes.addressof(loop.state),
+                              loop.planner._ptr, P.ctypes.data, I.ctypes.data,
+                              terms.ctypes.data if terms is not None else None)
+        if not ptr:
+            raise native.NativeUnavailable("auv_row_new refused the configuration")
+        self._ptr = ptr
+        self.buffer = np.zeros(len(names))
+        self._args = (ptr, sim.data._address, self.buffer.ctypes.data)
+        self._fill = lib.auv_row_fill
+        nf = n_force
+        ng = len(sampler.columns) - ROW_BASE - nf - int(sampler.towed) - 3 * int(sampler.noisy)
+        self._guidance = slice(ROW_BASE + nf, ROW_BASE + nf + ng) if sampler.guided else None
+        self._sensors = slice(len(names) - 3, len(names)) if sampler.noisy else None
+
+    def read(self) -> tuple[np.ndarray, bool]:
+        """(the row of the state now, whether every column that must be finite is:
+        all but the force terms and the guidance). The array is this reader's buffer,
+        overwritten by the next call: copy what is kept."""
+        bad = self._fill(*self._args)
+        buf, s = self.buffer, self.sampler
+        if self._forces is not None:
+            buf[self._forces] = s.force_values()
+        if self._guidance is not None:
+            buf[self._guidance] = s.guidance_row(self.loop)
+        if self._sensors is not None:
+            values = s.sensor_row(self.loop)
+            buf[self._sensors] = values
+            bad += not all(math.isfinite(x) for x in values)
+        return buf, bad == 0
+
+    def plane(self, normal=None) -> np.ndarray | None:
+        """The axis error's plane normal (AxisPlaneError.normal) the reader holds, or,
+        with ``normal`` (None for no plane: pass ``False``), set it; for tests."""
+        n = (ctypes.c_double * 3)()
+        has = _i(0)
+        if normal is not None:
+            if normal is not False:
+                n[:] = [float(x) for x in normal]
+                has.value = 1
+            self._lib.auv_row_plane(self._ptr, 1, n, ctypes.byref(has))
+            return None
+        self._lib.auv_row_plane(self._ptr, 0, n, ctypes.byref(has))
+        return np.array(n[:]) if has.value else None
+
+    def close(self) -> None:
+        ptr, self._ptr = getattr(self, "_ptr", None), None
+        if ptr:
+            self._lib.auv_row_free(ptr)
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown
+            pass
