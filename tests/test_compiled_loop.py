@@ -164,6 +164,25 @@ def test_fast_fidelity_agrees(tmp_path, name):
         sim.close()
 
 
+@pytest.mark.parametrize("on", [True, False])
+@pytest.mark.parametrize("name", ["straight_1000rpm", "survey_still", "paper_mission_free"])
+def test_appendage_buoyancy_agrees(tmp_path, name, on):
+    # the load feed-forward with the appendages' buoyancy (docs/fidelity.md 7; on by
+    # default) and without it, to the bit; and it holds the duct: in the open-loop
+    # straight run the wrist is held at home, where the weights-only feed-forward left
+    # the buoyant duct 0.55 deg off (0.0002 deg either way now)
+    text = (Path(__file__).resolve().parents[1] / "scenarios" / f"{name}.toml").read_text()
+    text += f'\n[vehicle.overrides]\n"hydro.appendage_buoyancy" = {str(on).lower()}\n'
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    sc = load_scenario(path, duration=1.2, rerun=False, report=False)
+    assert sc.params.hydro.appendage_buoyancy is on
+    ref, _, _ = _compare(sc)
+    if name == "straight_1000rpm":
+        err = np.asarray(ref.data)[:, ref.columns.index("thrust_error_deg")]
+        assert err.max() < 0.01
+
+
 def test_compiled_runs_log_through_the_compiled_row(monkeypatch):
     # the comparisons above hold the C row (auv_mj/control/_c/row.c) to the Python
     # sampler only if the compiled run logs through it: every row, none in Python

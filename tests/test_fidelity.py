@@ -10,8 +10,8 @@ fix (the failing figure is named in its docstring).
 * the thrust deduction as the hull's added resistance along its own axis;
 * the nozzle's skin drag on each wall at its own diameter;
 * the hull's roll skin friction on the wall's velocity relative to the water;
-* the wrist, duct and screw without buoyancy or added mass of their own: the numbers
-  that justify it (docs/fidelity.md).
+* the wrist, duct and screw with the buoyancy of what they displace (on by default),
+  and without added mass of their own: the numbers that justify it (docs/fidelity.md).
 """
 
 from __future__ import annotations
@@ -444,13 +444,23 @@ def _restoring_only():
 
 @pytest.fixture(scope="module")
 def buoyant(params):
-    """The vehicle with [hydro] appendage_buoyancy on (off by default: params.toml)."""
+    """The vehicle with [hydro] appendage_buoyancy on (the default: params.toml)."""
     return with_overrides(params, {"hydro.appendage_buoyancy": True})
 
 
-def test_appendage_buoyancy_is_off_by_default(params, geo):
-    assert params.hydro.appendage_buoyancy is False
-    assert geo.appendages == {} and geo.displaced_volume == geo.hull_volume
+@pytest.fixture(scope="module")
+def hull_buoyant(params):
+    """The vehicle with it off: all the buoyancy on the hull (the model before)."""
+    return with_overrides(params, {"hydro.appendage_buoyancy": False})
+
+
+def test_appendage_buoyancy_is_on_by_default(params, geo, hull_buoyant):
+    """On by default since the wrist servo's load feed-forward models it too
+    (tests/test_appendage_feedforward.py); off, the hull displaces all the volume."""
+    assert params.hydro.appendage_buoyancy is True
+    assert len(geo.appendages) >= 6 and geo.displaced_volume > geo.hull_volume
+    off = VehicleGeometry.from_params(hull_buoyant)
+    assert off.appendages == {} and off.displaced_volume == off.hull_volume
 
 
 def test_each_appendage_carries_the_buoyancy_of_what_it_displaces(buoyant):
@@ -491,13 +501,13 @@ def test_each_appendage_carries_the_buoyancy_of_what_it_displaces(buoyant):
 
 
 @pytest.mark.parametrize("on", [False, True])
-def test_the_vehicle_at_home_is_neutral_and_in_equilibrium(params, buoyant, on):
+def test_the_vehicle_at_home_is_neutral_and_in_equilibrium(hull_buoyant, buoyant, on):
     """At home, level, at rest: the weight (MuJoCo's gravity on every body, in
     qfrc_bias) and all the buoyancy (the hook's qfrc_passive) cancel on the hull's
     free joint, force and moment about the hull origin: the CG sits under the centre
     of the whole displaced volume (geometry.vehicle_centre_of_buoyancy), with the
     appendages' buoyancy or without."""
-    params = buoyant if on else params
+    params = buoyant if on else hull_buoyant
     with Simulator(params, environment=_restoring_only()) as sim:
         mujoco.mj_forward(sim.model, sim.data)
         d = sim.data
@@ -527,12 +537,26 @@ def test_appendage_added_mass_is_small_against_the_hull_and_the_servo_loads(para
     """The numbers behind keeping all added mass on the hull (docs/fidelity.md): the
     water in the nozzle, rho pi R^2 L_d, is 3 % of the hull's lateral added mass; about
     the wrist centre O (0.16 m ahead of the duct) it is 0.09 kg m^2, and at the paper
-    mission's tilt acceleration (20 deg at 0.2 Hz: 0.55 rad/s^2) it needs 0.05 N m, 6 %
-    of the actuators' mean load there (0.80 N m: the README's paper-mission figure)."""
+    mission's tilt acceleration (20 deg at 0.2 Hz: 0.55 rad/s^2) it needs 0.05 N m,
+    7.5 % of the actuators' mean load there. That load, averaged over a duct revolution
+    (the weights' and buoyancy's parts average out), is derived here as the paper's
+    eq. 5.2, -Q_d/3 (the duct's water torque at 1000 rpm, u = 1 m/s and -60 rpm of
+    spin: 1.22 N m), plus each gearmotor's Coulomb and viscous friction at the spin
+    rate: 0.67 N m (measured 0.69 N m by benchmarks/paper_mission.py, case (c) of
+    docs/wrist-control.md; 0.80 N m before the cascade fins of docs/fidelity.md 2)."""
+    from auv_mj.control.trim import DuctTorqueModel
+
     rho, d = params.water.density, params.duct
     water_in_nozzle = rho * math.pi * (d.inner_diameter / 2) ** 2 * d.chord
-    MA = PlantCoefficients.from_params(params, geo).added_mass
+    c = PlantCoefficients.from_params(params, geo)
+    MA = c.added_mass
     assert water_in_nozzle / MA[1, 1] < 0.035
     about_o = water_in_nozzle * d.offset**2
     accel = math.radians(20.0) * (2 * math.pi * 0.2) ** 2
-    assert about_o * accel < 0.07 * 0.80
+    spin = -60.0 * 2 * math.pi / 60
+    _, Q, vx = DuctTorqueModel(c).operating_point(1000.0 / 60, 1.0)
+    s = params.servo
+    load = (abs(duct_fin_torque(c, Q, vx, spin)) / 3 + s.gear_ratio * s.coulomb_friction
+            + s.gear_ratio**2 * s.viscous_friction * abs(spin))
+    assert load == pytest.approx(0.69, rel=0.05)  # the measured mean load
+    assert about_o * accel < 0.08 * load

@@ -71,7 +71,7 @@ def test_appendage_displacement_is_the_part_aft_of_the_stern_plane(params):
     """The duct, screw and yoke lie wholly aft of the stern plane, the proximal links and
     the shaft wholly inside the hull's envelope; for a cut body the volume behind the
     plane is checked where it is known: a body symmetric about the plane (the Cardan
-    cross) has half its volume there. With [hydro] appendage_buoyancy on (off by
+    cross) has half its volume there. With [hydro] appendage_buoyancy on (the
     default), the weight budget closes on them too."""
     from auv_mj.base.params import with_overrides
     from auv_mj.model import names as N

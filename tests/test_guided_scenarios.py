@@ -201,9 +201,10 @@ def test_bundled_guided_scenario_meets_its_expectations_over_the_full_run(name, 
         rise, over = g["step_rise_max_s"], g["step_overshoot_max_pct"]
         print(f"\n{name}: worst step rise {rise:.2f} s, overshoot {over:.2f} %,"
               f" settling {g['step_settling_max_s']:.2f} s")
-        # Measured (docs/guidance.md): depth_step 16.7 s and 1.4 %; tight_turn 6.3 s and
-        # 0.0 % since issue 15 (5.0 s before: the stern's base lift now damps the yaw,
-        # docs/fidelity.md 1). The bounds were set on the earlier figures and not
-        # widened: the tight turn's is 4 % above its measured rise.
-        assert rise < {"depth_step": 20.0, "tight_turn": 6.5}[name]
+        # Measured (docs/guidance.md): depth_step 16.7 s and 1.4 %; tight_turn 6.2 s and
+        # 0.0 % (5.0 s before issue 15: the stern's base lift now damps the yaw,
+        # docs/fidelity.md 1). The tight turn's bound is its scenario's own expectation,
+        # 6.9 s, derived there (the model's details move the rise by 0.1 s, a cone cut
+        # to 35 deg by 1.2 s).
+        assert rise < {"depth_step": 20.0, "tight_turn": 6.9}[name]
         assert over < 5.0 and g["step_settling_max_s"] is not None

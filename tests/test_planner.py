@@ -277,15 +277,16 @@ def test_fast_coning_at_the_limit_is_slowed_down_instead_of_saturating(tmp_path)
     """The sweep's command, four times faster on a four-times-faster spin (0.25 Hz,
     20 rpm) through the whole loop: without the governor the current-limited servo
     cannot follow, and its errors carry the mechanism 9 deg past the tilt limit
-    towards a singular pose (measured: kappa 1320, 53.5 deg, servo saturated 65 % of
-    the time). With it (the default) the mission runs later (lag 2.8 s after 8 s)
-    and the reached pose stays within the dexterity bound (kappa 5.5, 44.1 deg)."""
+    towards a singular pose (measured: kappa 920, 53.4 deg, servo saturated 66 % of
+    the time; kappa 1300 without the appendages' buoyancy, docs/fidelity.md 7). With
+    it (the default) the mission runs later (lag 2.8 s after 8 s) and the reached pose
+    stays within the dexterity bound (kappa 5.5, 44.1 deg)."""
     bounds = dict(kappa=8.0, tilt=45.0, saturated=0.02)
     sc, s, m = _sweep(tmp_path, 70.0, 0.25, 20.0, 8.0)
     tilt = np.degrees(np.arccos(np.clip(s["thrust_axis_x"], -1.0, 1.0)))
     assert m["max_achieved_condition_number"] < bounds["kappa"]
     assert tilt.max() < bounds["tilt"]
-    assert m["servo_saturation_fraction"] < bounds["saturated"]  # measured 0.005
+    assert m["servo_saturation_fraction"] < bounds["saturated"]  # measured 0.0025
     assert m["rate_limited_fraction"] == 0.0
     assert 1.0 < m["max_mission_lag_s"] < 6.0 and m["governed_fraction"] > 0.5
     assert m["max_closure_wrist_rad"] < 1e-4

@@ -205,9 +205,10 @@ def test_track_restarts_the_filter_and_undoes_the_integration(model):
 RELEASE_DEG = 15.0
 
 
-def _roll_decay(trim_gains: dict, duration: float):
+def _roll_decay(trim_gains: dict, duration: float, overrides: dict | None = None):
     """The free vehicle at 1 m/s, at its self-propulsion screw speed there
-    (reference_physics, 356 rpm), released with 15 deg of roll, the trim on."""
+    (reference_physics, 356 rpm), released with 15 deg of roll, the trim on
+    (``overrides``: the vehicle's parameter overrides)."""
     rpm = ref.self_propulsion_rpm(default_params(), 1.0)
     data = {
         "schema_version": 1, "name": "roll_decay", "description": "roll decay",
@@ -217,6 +218,8 @@ def _roll_decay(trim_gains: dict, duration: float):
         "controller": {"trim": True, "trim_gains": trim_gains},
         "output": {"log_rate_hz": 50.0, "rerun": False, "report": False},
     }
+    if overrides:
+        data["vehicle"] = {"overrides": overrides}
     return simulate(scenario_from_dict(data, paths.scenarios_dir() / "x.toml")).series()
 
 
@@ -254,8 +257,15 @@ def test_spin_anti_windup_keeps_the_roll_loop_stable():
     (142 deg half peak-to-peak after 10 s, measured at 1 ms). With them the roll
     decays from the 15 deg release at least as fast as the fins alone damp it
     (_fins_only_envelope; measured 5.6 deg half peak-to-peak over 4..8 s at 2 ms steps,
-    against 11.8 deg); without them (``max_lead_deg`` 180, no yield) 40 deg and growing."""
-    s = _roll_decay({"max_accel_rpm_s": 600.0}, 8.0)
+    against 11.8 deg); without them (``max_lead_deg`` 180, no yield) 40 deg and growing.
+
+    Both runs with all the buoyancy on the hull (``appendage_buoyancy`` off): the
+    weight of the duct and screw is what drives the servos to their current limit
+    here; with the appendages' own buoyancy (the default) the nearly neutral duct
+    leaves the servos margin, and the run without the anti-windup no longer runs away
+    (measured 5.1 deg), so it could not show what the anti-windup prevents."""
+    heavy = {"hydro.appendage_buoyancy": False}
+    s = _roll_decay({"max_accel_rpm_s": 600.0}, 8.0, heavy)
     m = s["t_s"] >= 4.0
     half = 0.5 * float(np.ptp(s["roll_deg"][m]))
     print(f"\n600 rpm/s: roll half peak-to-peak over 4..8 s {half:.2f} deg"
@@ -265,5 +275,5 @@ def test_spin_anti_windup_keeps_the_roll_loop_stable():
     # this test has always had; the run without anti-windup is compared below)
     assert np.abs(s["roll_deg"]).max() < RELEASE_DEG + 1.0
     w = _roll_decay({"max_accel_rpm_s": 600.0, "max_lead_deg": 180.0,
-                     "yield_to_steering": False}, 8.0)
+                     "yield_to_steering": False}, 8.0, heavy)
     assert 0.5 * float(np.ptp(w["roll_deg"][w["t_s"] >= 4.0])) > 2.0 * half

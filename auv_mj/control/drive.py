@@ -29,11 +29,12 @@ class WristDrive:
     control rate with the voltage held in between. Its options are
     ``[controller.servo]`` (:data:`auv_mj.run.options.SERVO_OPTIONS`); ``load_feedforward`` (on by default) adds
     the paper's S_m compensation of the disturbance torques (Fig. 10): the wrist's
-    static loads at the measured state (weights, the duct's hydrodynamic force and
-    torque; ``_Loop._load_torque``) carried to the joints by -J^T. Without it the S2
-    loop's 100 N m/rad joint stiffness lets the duct sag about 0.7 deg under its weight
-    and the tilted duct's side force (1.4 deg of propeller-axis error in the paper's
-    mission on the bench, 3.4 deg free).
+    static loads at the measured state (weights less the buoyancy of what the bodies
+    displace, the duct's hydrodynamic force and torque; ``_Loop._load_torque``)
+    carried to the joints by -J^T. Without it the S2 loop's 100 N m/rad joint
+    stiffness lets the duct sag under its net weight and the tilted duct's side force
+    (0.97 deg of propeller-axis error in the paper's mission on the bench, 2.3 deg
+    free; docs/fidelity.md 7).
 
     ``kind = "ideal"``: the stand-in, the stiff joint PD with rate feed-forward of
     :class:`auv_mj.control.drive.JointPD` (natural frequency ``wrist_bandwidth_hz``, critical

@@ -162,7 +162,8 @@ class HydroHook:
         self.environment = environment
         self.switches = environment.switches
         self.current = environment.current
-        c = PlantCoefficients.from_params(params, geometry or VehicleGeometry.from_params(params))
+        geo = geometry or VehicleGeometry.from_params(params)
+        c = PlantCoefficients.from_params(params, geo)
         if added_mass is not None:
             MA = np.asarray(added_mass, dtype=float)
             if MA.shape != (6, 6) or not np.allclose(MA, MA.T, atol=1e-12 * np.abs(MA).max()):
@@ -198,13 +199,17 @@ class HydroHook:
         # hull alone) it joins the hull's, at their home positions.
         b_hull = c.rho * c.gravity * c.volume
         self._appendages, lump, lump_moment = [], 0.0, np.zeros(3)
+        volumes = {name: float(v) for name, (v, _) in getattr(geo, "appendages", {}).items()}
+        placed = []  # (body id, volume, centroid): the `appendages` property
         for name, b_app, centroid, home in c.appendages:
             bid = body(name)
             if bid >= 0:
                 self._appendages.append((bid, float(b_app), tuple(float(x) for x in centroid)))
+                placed.append((bid, volumes[name], self._appendages[-1][2]))
             else:
                 lump += b_app
                 lump_moment += b_app * np.asarray(home)
+        self._placed = tuple(placed)
         self._buoyancy = b_hull + lump
         self._buoy_cob = (b_hull * np.asarray(c.cob) + lump_moment) / self._buoyancy
         self._displaced_mass = c.rho * c.volume  # kg, for the Froude-Krylov force
@@ -222,6 +227,15 @@ class HydroHook:
     def centre_of_buoyancy(self) -> np.ndarray:
         """Where that buoyancy acts, hull frame (m)."""
         return self._buoy_cob.copy()
+
+    @property
+    def appendages(self) -> tuple[tuple[int, float, tuple[float, float, float]], ...]:
+        """The bodies that carry buoyancy of their own (``[hydro] appendage_buoyancy``;
+        empty with it off, or in a model without the wrist bodies): (body id, displaced
+        volume V (m^3), the centroid of that volume in the body's frame (m)) each. With
+        the ``restoring`` switch on the hook applies rho g V up (world) at that centroid;
+        the wrist servo's load feed-forward (``_Loop._load_torque``) models the same."""
+        return self._placed
 
     def configure_model(self, model: mujoco.MjModel) -> None:
         """Set what the switches decide inside the model itself: with ``restoring``

@@ -188,6 +188,26 @@ class _Loop:
         self._prox_mass = sim.model.body_mass[self._prox].copy()
         self._group_mass_list = self._group_mass.tolist()
         self._prox_mass_list = self._prox_mass.tolist()
+        # ... and the buoyancy of what they displace ([hydro] appendage_buoyancy): the
+        # mass of water rho V_i at its centroid c_i (body frame), as the hook applies
+        # it (HydroHook.appendages; none with the restoring switch off, where gravity
+        # is off too). The drive's cross is not a load of the wrist (nor is its weight).
+        hook = sim.hydro
+        app = hook.appendages if hook is not None and hook.switches.restoring else ()
+        rho = float(sim.params.water.density)
+        members = set(self._group.tolist())
+        self._buoy = [(int(bid), rho * v, c) for bid, v, c in app if bid in members]
+        self._buoy_ids = np.array([b for b, _, _ in self._buoy], dtype=int)
+        self._buoy_mc = [(bm, c) for _, bm, c in self._buoy]
+        total = 0.0
+        for _, bm, _ in self._buoy:
+            total += bm
+        self._buoy_total = total  # kg
+        prox = self._prox.tolist()
+        self._prox_buoy: list = [None] * len(prox)  # per proximal link: (rho V, centroid)
+        for bid, v, c in app:
+            if bid in prox:
+                self._prox_buoy[prox.index(bid)] = (rho * v, c)
         self._gravity = sim.model.opt.gravity.tolist()
         self._body_wrist = frames.R_BODY_WRIST.tolist()
         sid = mujoco.mjtObj.mjOBJ_SITE
@@ -299,7 +319,9 @@ class _Loop:
 
         Loads on the platform side, as a torque about the mechanism centre O: the
         weight of the platform, the duct, the screw, the leg-2/3 bearings, the yoke and
-        (approximately: they are shared with the proximal links) the distal links;
+        (approximately: they are shared with the proximal links) the distal links, less
+        the buoyancy of what they displace when the plant gives them one (``[hydro]
+        appendage_buoyancy``: rho V_i up at the centroid c_i, HydroHook.appendages);
         the duct's ring-wing side force and drag at its centre; its water torque q_d
         about its axis (the trim model at the measured screw speed, surge speed and
         duct spin). They reach the joints as -J^T tau (J at the set-point). The
@@ -320,7 +342,20 @@ class _Loop:
             my += mi * y
             mz += mi * z
         M = self._group_total
-        tau = cross([mx - M * O[0], my - M * O[1], mz - M * O[2]], g)
+        r = [mx - M * O[0], my - M * O[1], mz - M * O[2]]
+        if self._buoy:
+            # less the water's: sum of (c_i - O) x (rho V_i g), c_i in the world (the
+            # hook's arithmetic: body position + body rotation x centroid)
+            ids = self._buoy_ids
+            bx = by = bz = 0.0
+            for (bm, (c0, c1, c2)), R, (x, y, z) in zip(
+                    self._buoy_mc, d.xmat[ids].tolist(), d.xpos[ids].tolist()):
+                bx += bm * (x + R[0] * c0 + R[1] * c1 + R[2] * c2)
+                by += bm * (y + R[3] * c0 + R[4] * c1 + R[5] * c2)
+                bz += bm * (z + R[6] * c0 + R[7] * c1 + R[8] * c2)
+            B = self._buoy_total
+            r = [r[0] - (bx - B * O[0]), r[1] - (by - B * O[1]), r[2] - (bz - B * O[2])]
+        tau = cross(r, g)
         xm = d.xmat[self._platform_id]
         n = [float(xm[2]), float(xm[5]), float(xm[8])]  # the duct axis (world)
         if self._duct_forces_on:
@@ -354,9 +389,20 @@ class _Loop:
         joint = []
         for i, (x, y, z) in enumerate(d.xipos[self._prox].tolist()):
             t_i = cross([x - O[0], y - O[1], z - O[2]], g)
-            joint.append(-(J[0][i] * tw[0] + J[1][i] * tw[1] + J[2][i] * tw[2])
-                         - self._prox_mass_list[i] * (t_i[0] * u_axis[0] + t_i[1] * u_axis[1]
-                                                      + t_i[2] * u_axis[2]))
+            q = (-(J[0][i] * tw[0] + J[1][i] * tw[1] + J[2][i] * tw[2])
+                 - self._prox_mass_list[i] * (t_i[0] * u_axis[0] + t_i[1] * u_axis[1]
+                                              + t_i[2] * u_axis[2]))
+            pb = self._prox_buoy[i]
+            if pb is not None:  # (none in the bundled vehicle: ahead of the stern plane)
+                bm, (c0, c1, c2) = pb
+                b = int(self._prox[i])
+                R = d.xmat[b].tolist()
+                x, y, z = d.xpos[b].tolist()
+                t_c = cross([x + R[0] * c0 + R[1] * c1 + R[2] * c2 - O[0],
+                             y + R[3] * c0 + R[4] * c1 + R[5] * c2 - O[1],
+                             z + R[6] * c0 + R[7] * c1 + R[8] * c2 - O[2]], g)
+                q = q + bm * (t_c[0] * u_axis[0] + t_c[1] * u_axis[1] + t_c[2] * u_axis[2])
+            joint.append(q)
         return np.array(joint)
 
     # -- one period -----------------------------------------------------------------

@@ -98,7 +98,8 @@ SERVO_OPTIONS: dict[str, OptionSpec] = {
         "-", 0.0, 2.0),
     "load_feedforward": OptionSpec(
         True, "bool", "feed forward the wrist's static loads (weight of the links,"
-        " platform, duct and screw; the duct's side force, drag and water torque)"
+        " platform, duct and screw less the buoyancy of what they displace; the duct's"
+        " side force, drag and water torque)"
         " carried to the joints by -J^T: the paper's S_m compensation of Q_c"),
     "friction_compensation": _num(
         "friction_compensation", "c_f, fraction of the Coulomb friction compensated"

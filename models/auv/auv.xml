@@ -38,7 +38,7 @@
   <worldbody>
     <light name="sun" pos="0 0 5" diffuse="0.5 0.55 0.6" type="directional"/>
     <body name="hull" pos="0 0 -5" simple="false">
-      <inertial pos="-0.00451762 -1.06233e-05 -0.0205995" quat="0.5 0.5 0.5 0.5" mass="126.034" diaginertia="36.1297 36.1297 1.32492"/>
+      <inertial pos="-0.016875 -1.0509e-05 -0.020593" quat="0.5 0.5 0.5 0.5" mass="127.405" diaginertia="36.5228 36.5228 1.33934"/>
       <joint name="hull_free" type="free"/>
       <geom name="hull_visual" class="visual" quat="1 0 0 0" rgba="0.95 0.85 0.1 0.45" mesh="hull"/>
       <site name="cob" size="0.01" pos="-0.0323391 0 0" group="4"/>

@@ -71,6 +71,7 @@ AUV_EXPORT auv_loop_t* auv_loop_new(const auv_loop_cfg_t* cfg, auv_planner_t* pl
   if (cfg->servo_kind && !servo) return NULL;
   if (cfg->trim_on && !trim) return NULL;
   if (cfg->n_group < 0 || cfg->n_group > AUV_LOOP_MAX_GROUP || cfg->k_ctrl < 1) return NULL;
+  if (cfg->n_buoy < 0 || cfg->n_buoy > AUV_LOOP_MAX_GROUP) return NULL;
   auv_loop_t* L = (auv_loop_t*)calloc(1, sizeof(auv_loop_t));
   if (!L) return NULL;
   L->cfg = *cfg;
@@ -256,7 +257,25 @@ static int load_torque(const auv_loop_t* L, const mjModel* m, const mjData* d,
     mz += mi * x[2];
   }
   const double M = c->group_total;
-  const double r[3] = {mx - M * O[0], my - M * O[1], mz - M * O[2]};
+  double r[3] = {mx - M * O[0], my - M * O[1], mz - M * O[2]};
+  if (c->n_buoy > 0) {
+    /* less the water's: (c_i - O) x (rho V_i g), c_i = body position + R centroid */
+    double bx = 0.0, by = 0.0, bz = 0.0;
+    for (int k = 0; k < c->n_buoy; k++) {
+      const int b = c->buoy_body[k];
+      const double* R = d->xmat + 9 * b;
+      const double* x = d->xpos + 3 * b;
+      const double* cc = c->buoy_centroid + 3 * k;
+      const double bm = c->buoy_mass[k];
+      bx += bm * (x[0] + R[0] * cc[0] + R[1] * cc[1] + R[2] * cc[2]);
+      by += bm * (x[1] + R[3] * cc[0] + R[4] * cc[1] + R[5] * cc[2]);
+      bz += bm * (x[2] + R[6] * cc[0] + R[7] * cc[1] + R[8] * cc[2]);
+    }
+    const double B = c->buoy_total;
+    r[0] = r[0] - (bx - B * O[0]);
+    r[1] = r[1] - (by - B * O[1]);
+    r[2] = r[2] - (bz - B * O[2]);
+  }
   double tau[3];
   cross3(r, g, tau);
   const double* xm = d->xmat + 9 * c->platform_body;
@@ -306,8 +325,21 @@ static int load_torque(const auv_loop_t* L, const mjModel* m, const mjData* d,
     const double arm[3] = {x[0] - O[0], x[1] - O[1], x[2] - O[2]};
     double t_i[3];
     cross3(arm, g, t_i);
-    joint[i] = -(J[i] * tw[0] + J[3 + i] * tw[1] + J[6 + i] * tw[2]) -
+    double q = -(J[i] * tw[0] + J[3 + i] * tw[1] + J[6 + i] * tw[2]) -
                c->prox_mass[i] * (t_i[0] * ua[0] + t_i[1] * ua[1] + t_i[2] * ua[2]);
+    if (c->prox_buoy[i]) {
+      const int b = c->prox[i];
+      const double* R = d->xmat + 9 * b;
+      const double* xb = d->xpos + 3 * b;
+      const double* cc = c->prox_buoy_centroid + 3 * i;
+      const double pc[3] = {xb[0] + R[0] * cc[0] + R[1] * cc[1] + R[2] * cc[2] - O[0],
+                            xb[1] + R[3] * cc[0] + R[4] * cc[1] + R[5] * cc[2] - O[1],
+                            xb[2] + R[6] * cc[0] + R[7] * cc[1] + R[8] * cc[2] - O[2]};
+      double t_c[3];
+      cross3(pc, g, t_c);
+      q = q + c->prox_buoy_mass[i] * (t_c[0] * ua[0] + t_c[1] * ua[1] + t_c[2] * ua[2]);
+    }
+    joint[i] = q;
   }
   return 0;
 }

@@ -54,6 +54,13 @@ typedef struct {
   double supply_voltage; /* V, JointPD saturation count */
   double pd[7];         /* JointPD config (servo.h auv_joint_pd) */
   double tow_speed, tow_tau, tow_mass, cob[3];
+  /* the buoyancy of what the load feed-forward's bodies displace ([hydro]
+   * appendage_buoyancy, HydroHook.appendages): n_buoy of the group's bodies, each the
+   * mass of water rho V (kg) at its centroid (body frame); buoy_total their sum; and
+   * per proximal link (prox_buoy 0/1) the same */
+  int n_buoy, buoy_body[AUV_LOOP_MAX_GROUP], prox_buoy[3];
+  double buoy_mass[AUV_LOOP_MAX_GROUP], buoy_centroid[3 * AUV_LOOP_MAX_GROUP], buoy_total;
+  double prox_buoy_mass[3], prox_buoy_centroid[9];
 } auv_loop_cfg_t;
 
 /* The loop's state after each control period, read by the Python side for the logged

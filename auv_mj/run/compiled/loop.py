@@ -71,6 +71,9 @@ class LoopConfig(ctypes.Structure):
         ("yield_current", _d), ("current_limit", _d), ("supply_voltage", _d),
         ("pd", _d * 7),
         ("tow_speed", _d), ("tow_tau", _d), ("tow_mass", _d), ("cob", _d * 3),
+        ("n_buoy", _i), ("buoy_body", _i * MAX_GROUP), ("prox_buoy", _i * 3),
+        ("buoy_mass", _d * MAX_GROUP), ("buoy_centroid", _d * (3 * MAX_GROUP)),
+        ("buoy_total", _d), ("prox_buoy_mass", _d * 3), ("prox_buoy_centroid", _d * 9),
     ]
 
 
@@ -201,6 +204,18 @@ class CompiledLoop:
         c.group_total = py._group_total
         c.prox[:] = [int(x) for x in py._prox]
         c.prox_mass[:] = py._prox_mass_list
+        # the buoyancy of what those bodies displace (_Loop's, from HydroHook.appendages)
+        buoy = py._buoy
+        c.n_buoy = len(buoy)
+        c.buoy_body[: len(buoy)] = [b for b, _, _ in buoy]
+        c.buoy_mass[: len(buoy)] = [bm for _, bm, _ in buoy]
+        c.buoy_centroid[: 3 * len(buoy)] = [float(x) for _, _, cen in buoy for x in cen]
+        c.buoy_total = py._buoy_total
+        for i, pb in enumerate(py._prox_buoy):
+            if pb is not None:
+                c.prox_buoy[i] = 1
+                c.prox_buoy_mass[i] = pb[0]
+                c.prox_buoy_centroid[3 * i : 3 * i + 3] = [float(x) for x in pb[1]]
         c.servo_kind = int(servo is not None)
         c.load_ff = int(py.drive.load_feedforward)
         c.trim_on = int(py.trim is not None)
