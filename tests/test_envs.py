@@ -370,6 +370,43 @@ def test_a_physics_divergence_ends_the_episode(monkeypatch):
     env.close()
 
 
+def test_the_tasks_scalar_helpers_are_numpys_and_dm_controls_to_the_bit():
+    """The tasks' per-step arithmetic skips the arrays but not the results: the reward
+    helper is ``rewards.tolerance`` (Gaussian), the norm ``np.linalg.norm`` and the
+    rate check's maximum ``np.abs(x).max()`` (NaN included), bit for bit."""
+    from dm_control.utils import rewards
+
+    rng = np.random.default_rng(0)
+    xs = np.concatenate([rng.normal(0.0, 0.2, 4000), rng.uniform(-20.0, 20.0, 4000),
+                         [0.0, -0.0, 0.1, -0.1, 2.0, math.nextafter(0.1, 1.0),
+                          math.inf, -math.inf, math.nan]])
+    for lo, hi, margin in ((-0.1, 0.1, 1.0), (-math.radians(5), math.radians(5),
+                                              math.radians(30)), (0.0, 2.0, 10.0),
+                           (-0.05, 0.05, 0.5)):
+        for x in xs.tolist():
+            want = float(rewards.tolerance(x, bounds=(lo, hi), margin=margin))
+            got = task_module._tolerance(x, lo, hi, margin)
+            assert np.array_equal(want, got, equal_nan=True), (x, lo, hi, margin)
+    for v in rng.normal(0.0, 10.0, (2000, 3)):
+        assert task_module._norm(v) == float(np.linalg.norm(v))
+        assert task_module._absmax(v.tolist()) == float(np.abs(v).max())
+    assert math.isnan(task_module._absmax([1.0, math.nan, 30.0]))
+
+
+@pytest.mark.parametrize("fidelity", ["full", "fast"])
+def test_the_loop_closures_are_the_first_constraint_rows(fidelity):
+    """check_fault reads the loop closures' violation from MuJoCo's first ``ne`` rows:
+    they are all the equality rows."""
+    env = make("hold_attitude", "low", time_limit=1.0, fidelity=fidelity)
+    env.reset()
+    for action in random_actions(env, 5):
+        env.step(action)
+        d = env.physics.data.ptr
+        rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        assert d.ne > 0 and np.array_equal(rows, np.arange(d.ne))
+    env.close()
+
+
 # -----------------------------------------------------------------------------------
 # Gymnasium
 # -----------------------------------------------------------------------------------

@@ -20,15 +20,19 @@ non-finite value raises ``ValueError``).
     (:func:`auv_mj.base.frames.orientation`: delta_r pans the thrust about hull z, positive
     delta_d points it towards hull +z). The duct spin angle integrates the spin rate.
     Each control step the drive builds the platform orientation for the end of the
-    step, limits its tilt (``wrist.saturate``), solves the inverse kinematics on the
-    branch of the previous solution (``wrist.ik(R, prev=...)``) and ramps the three
-    actuator references linearly across the step (at most
+    step (:func:`auv_mj.kinematics.kernels.orientation_fast`, ``frames.orientation``
+    in scalar arithmetic), limits its tilt (``wrist.saturate``), solves the inverse
+    kinematics on the branch of the previous solution (``wrist.ik(R, prev=...)``) and
+    ramps the three actuator references linearly across the step (at most
     :attr:`ActionScales.max_joint_rate`), with the ramp's slope as rate feed-forward,
     into a :class:`auv_mj.control.servo.WristServo`. The servo runs before every
     physics substep at its own rate (1 kHz by default) and writes the armature
-    voltages, as in a CLI run. This adapter is deliberately small: issue 4's planner
-    (:mod:`auv_mj.control.planner`, :mod:`auv_mj.control.trim`) may replace :meth:`ThrustVectorDrive.command`
-    with its reference generator; the servo and the physics stay as they are.
+    voltages, as in a CLI run. By default (``compiled``) the command's kinematics and
+    the substeps run in C (:class:`auv_mj.run.compiled.ramp.CompiledRamp`), the same
+    to the bit as the Python here (``tests/test_compiled_envs.py``). This adapter is
+    deliberately small: issue 4's planner (:mod:`auv_mj.control.planner`,
+    :mod:`auv_mj.control.trim`) may replace :meth:`ThrustVectorDrive.command` with its
+    reference generator; the servo and the physics stay as they are.
 
 ``"low"`` (:class:`VoltageDrive`)
     ``[V_1, V_2, V_3, screw_speed]``: the three wrist motor armature voltages, scaled
@@ -46,8 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 from dm_env import specs
 
-from auv_mj.base import frames
 from auv_mj.control.servo import ServoGains, WristServo
+from auv_mj.kinematics.kernels import orientation_fast
 
 __all__ = ["ACTION_MODES", "ActionScales", "ThrustVectorDrive", "VoltageDrive", "make_drive"]
 
@@ -101,9 +105,9 @@ def _check_action(action, n: int) -> np.ndarray:
     a = np.asarray(action, dtype=float)
     if a.shape != (n,):
         raise ValueError(f"expected an action of shape ({n},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"action has non-finite elements: {a}")
-    return np.clip(a, -1.0, 1.0)
+    return a.clip(-1.0, 1.0)  # a new array (np.clip's arithmetic)
 
 
 class _Drive:
@@ -183,7 +187,7 @@ class ThrustVectorDrive(_Drive):
                  compiled: bool | None = None):
         super().__init__(physics, screw_channel=screw_channel)
         self.compiled = compiled
-        self._compiled = None  # the CompiledRamp, made at the first substeps
+        self._compiled = None  # the CompiledRamp, made at the first command
         self.scales = scales or ActionScales()
         self.wrist = physics.geometry.wrist
         sp = physics.params.servo
@@ -213,12 +217,27 @@ class ThrustVectorDrive(_Drive):
         physics.set_substep_callback(_Substeps(self))
 
     def command(self, physics, action, period: float) -> np.ndarray:
-        """Set the references for the control step [t, t + period] from ``action``."""
+        """Set the references for the control step [t, t + period] from ``action``
+        (in C when the drive's substeps are: :meth:`_command_python` is the reference)."""
         a = _check_action(action, self.n)
+        t = float(physics.data.ptr.time)
+        ramp = self._compiled_ramp(physics) if self.compiled is not False else None
+        if ramp is not None:
+            ramp.command(self, a, period, t)
+        else:
+            self._command_python(a, period, t)
+        self._screw(physics, a)
+        return a
+
+    def _command_python(self, a: np.ndarray, period: float, t: float) -> None:
+        """:meth:`command` after the action's check, in Python (the compiled twin is
+        ``auv_planner_drive_command``, auv_mj/control/_c/planner.c). The orientations
+        are ``kernels.orientation_fast`` (scalar arithmetic, which the C repeats to the
+        bit; ``frames.orientation``'s matrix products go through BLAS)."""
         s = self.scales
         target = (a[0] * s.thrust_pan, a[1] * s.thrust_tilt,
                   self.spin + a[2] * s.spin_rate * period)
-        R, self.saturated = self.wrist.saturate(frames.orientation(*target))
+        R, self.saturated = self.wrist.saturate(orientation_fast(*target))
         theta = self.wrist.ik(R, prev=self._theta1)
         limit = self.max_joint_rate * period
         self.rate_limited = float(np.abs(theta - self._theta1).max()) > limit
@@ -234,7 +253,7 @@ class ThrustVectorDrive(_Drive):
             for _ in range(_RATE_BISECTIONS):
                 mid = 0.5 * (lo + hi)
                 cmd = tuple(c0 + mid * (c1 - c0) for c0, c1 in zip(start, target))
-                Rm, _ = self.wrist.saturate(frames.orientation(*cmd))
+                Rm, _ = self.wrist.saturate(orientation_fast(*cmd))
                 th = self.wrist.ik(Rm, prev=self._theta1)
                 if float(np.abs(th - self._theta1).max()) <= limit:
                     lo, theta_lo, cmd_lo = mid, th, cmd
@@ -245,10 +264,10 @@ class ThrustVectorDrive(_Drive):
         self.spin = target[2]
         self._theta0, self._theta1 = self._theta1, theta
         self._rate = (theta - self._theta0) / period
-        self._t0 = float(physics.data.ptr.time)
+        self._t0 = t
         self._period = period
-        self._screw(physics, a)
-        return a
+        if self._compiled is not None:
+            self._compiled.synced = False  # its ramp is behind: it takes this one
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Actuator angle and rate references (rad, rad/s) for the substep starting at
@@ -263,8 +282,9 @@ class ThrustVectorDrive(_Drive):
         self.servo.apply(theta, rate)
 
     def _compiled_ramp(self, physics):
-        """The compiled substeps (:class:`auv_mj.run.compiled.ramp.CompiledRamp`), made
-        once; None when ``compiled`` is False or (``compiled`` None) they cannot run."""
+        """The compiled command and substeps
+        (:class:`auv_mj.run.compiled.ramp.CompiledRamp`), made once; None when
+        ``compiled`` is False or (``compiled`` None) they cannot run."""
         if self._compiled is None and self.compiled is not False:
             from auv_mj.plant.native import NativeUnavailable, disabled
             from auv_mj.run.compiled.ramp import CompiledRamp
@@ -298,7 +318,8 @@ class _Substeps:
         ramp = self.drive._compiled_ramp(physics)
         if ramp is None:
             return False
-        ramp.sync(self.drive)
+        if not ramp.synced:  # a reset (or a Python command) since its last command
+            ramp.sync(self.drive)
         ramp.run(nstep)
         return True
 

@@ -1,8 +1,9 @@
 """A batch of the dm_control tasks, stepped in worker processes.
 
-The environments' closed loop (the wrist servo before every physics substep) runs
-Python, which holds the GIL: a batch spreads its environments over worker processes
-(one per core by default), each stepping its share in turn. For Gymnasium, the
+An environment step holds the GIL throughout (its Python: the action's check, the
+observation, the reward; and its compiled command and substeps, called with the GIL
+held): a batch spreads its environments over worker processes (one per core by
+default), each stepping its share in turn. For Gymnasium, the
 registered ids work with Gymnasium's own vectorization::
 
     import gymnasium, auv_mj.envs.gym_env  # noqa: F401

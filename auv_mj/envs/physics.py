@@ -45,7 +45,6 @@ from dm_control.mujoco import wrapper
 
 from auv_mj.base.frames import (
     R_BODY_WRIST,
-    body_velocity,
     hull_euler,
     hull_matrix,
     thrust_angles,
@@ -160,6 +159,7 @@ class Physics(dm_mujoco.Physics):
                 old.close()  # this physics' previous simulator (not another physics')
             self._share_of = None
         self._index(mj_model)
+        self._bind(mj_data)
         hooks.raise_pending()
 
     def copy(self, share_model: bool = False) -> Physics:
@@ -196,6 +196,7 @@ class Physics(dm_mujoco.Physics):
             sim.close()
         self.sim = None
         self._substep_callback = None
+        self._bind(None)
         super().free()
 
     def __del__(self) -> None:
@@ -294,24 +295,40 @@ class Physics(dm_mujoco.Physics):
         self.home_keyframe = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, N.HOME)
         self._home_theta = self.geometry.wrist.home_theta()
 
+    def _bind(self, d) -> None:
+        """Views into the arrays of the data ``d`` (None: drop them) that the read-outs
+        and the tasks use every step (MuJoCo never moves an ``MjData``'s buffers, so
+        they stay valid while it lives): the hull's and the platform's orientations
+        (3x3), the hull's position and its free joint's velocities."""
+        if d is None:
+            self._R = self._RT = self._P = self._pos = self._v_lin = self._v_ang = None
+            return
+        self._R = d.xmat[self._hull].reshape(3, 3)
+        self._RT = self._R.T
+        self._P = d.xmat[self._platform].reshape(3, 3)
+        self._pos = d.xpos[self._hull]
+        v = self._free_v
+        self._v_lin = d.qvel[v:v + 3]
+        self._v_ang = d.qvel[v + 3:v + 6]
+
     # ---------------------------------------------------------------------------------
     # Read-outs (each returns a new array or a float)
     # ---------------------------------------------------------------------------------
     def position(self) -> np.ndarray:
         """World position of the hull frame origin (m), (3,)."""
-        return self.data.ptr.xpos[self._hull].copy()
+        return self._pos.copy()
 
     def depth(self) -> float:
         """Depth of the hull frame origin (m, positive below the surface z = 0)."""
-        return -float(self.data.ptr.xpos[self._hull][2])
+        return -float(self._pos[2])
 
     def hull_rotation(self) -> np.ndarray:
         """World orientation of the hull frame (3x3, columns = hull x, y, z in world)."""
-        return self.data.ptr.xmat[self._hull].reshape(3, 3).copy()
+        return self._R.copy()
 
     def euler(self) -> tuple[float, float, float]:
         """(roll, pitch, heading) in rad: R = Rz(heading) Ry(-pitch) Rx(roll)."""
-        return hull_euler(self.data.ptr.xmat[self._hull].reshape(3, 3))
+        return hull_euler(self._R)
 
     def roll(self) -> float:
         """Roll angle (rad, positive starboard down)."""
@@ -327,9 +344,8 @@ class Physics(dm_mujoco.Physics):
 
     def body_velocity(self) -> np.ndarray:
         """nu = [u v w (m/s), p q r (rad/s)] of the hull, hull frame FLU, over ground."""
-        d = self.data.ptr
-        return body_velocity(d.xmat[self._hull].reshape(3, 3),
-                             d.qvel[self._free_v:self._free_v + 6])
+        # frames.body_velocity(R, qvel_free), on the views
+        return np.concatenate([self._RT @ self._v_lin, self._v_ang])
 
     def current_velocity(self) -> np.ndarray:
         """Water velocity at the hull origin (m/s, world frame), (3,)."""
@@ -372,15 +388,11 @@ class Physics(dm_mujoco.Physics):
 
     def platform_rotation(self) -> np.ndarray:
         """Platform (duct) orientation R in the wrist base frame W (as ``wrist.fk``)."""
-        d = self.data.ptr
-        R_world_W = d.xmat[self._hull].reshape(3, 3) @ R_BODY_WRIST
-        return R_world_W.T @ d.xmat[self._platform].reshape(3, 3)
+        return (self._R @ R_BODY_WRIST).T @ self._P
 
     def thrust_axis(self) -> np.ndarray:
         """Unit duct (thrust) axis in the hull frame FLU, (3,): [1, 0, 0] at home."""
-        d = self.data.ptr
-        R = d.xmat[self._hull].reshape(3, 3)
-        return R.T @ d.xmat[self._platform].reshape(3, 3)[:, 2]
+        return self._RT @ self._P[:, 2]
 
     def thrust_angles(self) -> tuple[float, float, float]:
         """(delta_r, delta_d, spin) of the duct (rad), paper eq. 3.5 (:mod:`auv_mj.kinematics.wrist`)."""

@@ -48,24 +48,20 @@ from __future__ import annotations
 import collections
 import math
 
-import mujoco
 import numpy as np
 from dm_control.suite import base
-from dm_control.utils import rewards
 from dm_env import specs
 
 from auv_mj.base.frames import wrap
 from auv_mj.control.sensors import SensorNoise
 from auv_mj.control.servo import ServoGains
 from auv_mj.envs.actuation import ACTION_MODES, ActionScales, make_drive
-from auv_mj.kinematics import wrist as wk
 from auv_mj.physics.water import Current, HydroSwitches
 from auv_mj.physics.water import Environment as Water
 
 __all__ = ["AuvTask", "CancelRoll", "HoldAttitude", "TrackWaypoints"]
 
 _DEG = math.pi / 180.0
-_EQUALITY = mujoco.mjtConstraint.mjCNSTR_EQUALITY
 
 VEHICLE_OBSERVATIONS = (
     ("body_velocity", 6),
@@ -76,6 +72,40 @@ VEHICLE_OBSERVATIONS = (
     ("motor_currents", 3),
     ("screw_speed", 1),
 )
+
+
+_GAUSSIAN_SCALE = np.sqrt(-2 * np.log(0.1))  # dm_control's _sigmoids, 0.1 at the margin
+
+
+def _tolerance(x: float, lower: float, upper: float, margin: float) -> float:
+    """``float(rewards.tolerance(x, bounds=(lower, upper), margin=margin))`` (Gaussian
+    sigmoid, 0.1 at the margin; margin > 0) for one float, the same to the bit: the
+    same operations on the same types (the square a numpy scalar power, the exp
+    numpy's), without the arrays: the library's version builds and tests arrays for
+    one float, a large part of a fast agent step's Python (``tests/test_envs.py`` holds
+    the two together)."""
+    if lower <= x <= upper:
+        return 1.0
+    d = ((lower - x) if x < lower else (x - upper)) / margin
+    return float(np.exp(-0.5 * (d * _GAUSSIAN_SCALE) ** 2))
+
+
+def _absmax(values) -> float:
+    """``float(np.abs(values).max())`` for a short sequence of floats (NaN if any is)."""
+    m = -1.0
+    for v in values:
+        a = abs(v)
+        if a > m or a != a:
+            m = a
+            if a != a:
+                break
+    return float(m)
+
+
+def _norm(v: np.ndarray) -> float:
+    """``float(np.linalg.norm(v))`` of a float vector, as numpy computes it: the square
+    root of ``v.dot(v)``."""
+    return math.sqrt(v.dot(v))
 
 
 def _uniform(random, bounds) -> float:
@@ -275,16 +305,18 @@ class AuvTask(base.Task):
     def check_fault(self, physics) -> str | None:
         """The wrist fault of the current state, if any (module docstring)."""
         wrist = physics.geometry.wrist
-        tilt = wk.tilt(physics.platform_rotation())
+        (_, _, r02), (_, _, r12), (_, _, r22) = physics.platform_rotation().tolist()
+        tilt = math.atan2(math.hypot(r02, r12), r22)  # wk.tilt
         if tilt > wrist.reachable_tilt + self.fault_tilt:
             return f"wrist tilt {math.degrees(tilt):.1f} deg beyond its workspace"
-        rate = float(np.abs(physics.wrist_rates()).max())
+        d = physics.data.ptr
+        rate = _absmax(d.qvel[physics._act_v].tolist())  # the wrist rates
         if rate > self.fault_rate:
             return f"wrist joint rate {rate:.1f} rad/s (back-driven)"
-        d = physics.data.ptr
-        rows = d.efc_type[: d.nefc] == _EQUALITY
-        if rows.any():
-            violation = float(np.abs(d.efc_pos[: d.nefc][rows]).max())
+        # The equality rows (the loop closures) are MuJoCo's first ne constraint rows.
+        ne = d.ne
+        if ne:
+            violation = float(np.abs(d.efc_pos[:ne]).max())
             if violation > self.fault_closure:
                 return f"loop-closure violation {violation:.2e}"
         return None
@@ -402,10 +434,9 @@ class HoldAttitude(AuvTask):
     def reward_terms(self, physics) -> dict[str, float]:
         depth_error, heading_error, roll = self._errors(physics)
         return {
-            "depth": float(rewards.tolerance(depth_error, bounds=(-0.1, 0.1), margin=1.0)),
-            "heading": float(rewards.tolerance(
-                heading_error, bounds=(-5 * _DEG, 5 * _DEG), margin=30 * _DEG)),
-            "roll": float(rewards.tolerance(roll, bounds=(-5 * _DEG, 5 * _DEG), margin=30 * _DEG)),
+            "depth": _tolerance(depth_error, -0.1, 0.1, 1.0),
+            "heading": _tolerance(heading_error, -5 * _DEG, 5 * _DEG, 30 * _DEG),
+            "roll": _tolerance(roll, -5 * _DEG, 5 * _DEG, 30 * _DEG),
         }
 
     def get_reward(self, physics) -> float:
@@ -504,9 +535,7 @@ class TrackWaypoints(AuvTask):
 
     def after_step(self, physics) -> None:
         """Advance to the next waypoint when the current one is reached."""
-        if not self.done and (
-            np.linalg.norm(self.waypoints[self.index] - physics.position()) <= self.radius
-        ):
+        if not self.done and _norm(self.waypoints[self.index] - physics._pos) <= self.radius:
             self.index += 1
         super().after_step(physics)
 
@@ -515,7 +544,7 @@ class TrackWaypoints(AuvTask):
 
     def _vector_to(self, physics, k: int) -> np.ndarray:
         k = min(k, self.n_waypoints - 1)
-        return physics.hull_rotation().T @ (self.waypoints[k] - physics.position())
+        return physics._RT @ (self.waypoints[k] - physics._pos)  # hull_rotation().T @ ...
 
     def task_observation(self, physics, obs) -> None:
         obs["waypoint"] = self._vector_to(physics, self.index)
@@ -526,10 +555,10 @@ class TrackWaypoints(AuvTask):
     def reward_terms(self, physics) -> dict[str, float]:
         if self.done:
             return {"progress": float(self.n_waypoints), "distance": 0.0}
-        distance = float(np.linalg.norm(self._vector_to(physics, self.index)))
+        distance = _norm(self._vector_to(physics, self.index))
         return {
             "progress": float(self.index),
-            "distance": float(rewards.tolerance(distance, bounds=(0.0, self.radius), margin=10.0)),
+            "distance": _tolerance(distance, 0.0, self.radius, 10.0),
         }
 
     def get_reward(self, physics) -> float:
@@ -627,10 +656,10 @@ class CancelRoll(AuvTask):
 
     def reward_terms(self, physics) -> dict[str, float]:
         roll = physics.roll()
-        p = float(physics.body_velocity()[3])
+        p = float(physics._v_ang[0])  # body_velocity()[3]
         return {
-            "roll": float(rewards.tolerance(roll, bounds=(-2 * _DEG, 2 * _DEG), margin=10 * _DEG)),
-            "roll_rate": float(rewards.tolerance(p, bounds=(-0.05, 0.05), margin=0.5)),
+            "roll": _tolerance(roll, -2 * _DEG, 2 * _DEG, 10 * _DEG),
+            "roll_rate": _tolerance(p, -0.05, 0.05, 0.5),
         }
 
     def get_reward(self, physics) -> float:

@@ -972,3 +972,93 @@ AUV_EXPORT int auv_planner_limit(const auv_planner_t* p, const double R[9],
   out[3] = L.reset;
   return 0;
 }
+
+/* ---------------------------------------------------------------------------------
+ * The environments' high-level drive: auv_mj/envs/actuation.py
+ * ThrustVectorDrive.command (its kinematics; the action's check and the screw channel
+ * stay Python). Called once per agent step through auv_mj/run/compiled/ramp.py
+ * (CompiledRamp.command); tests/test_compiled_envs.py holds it to the Python.
+ * --------------------------------------------------------------------------------- */
+
+/* Mirrored by auv_mj/run/compiled/ramp.py (DriveStruct). */
+typedef struct {
+  double scale[3];       /* ActionScales: thrust_pan, thrust_tilt (rad), spin_rate (rad/s) */
+  double max_joint_rate; /* rad/s, the references' rate limit */
+  double command[3];     /* in and out: the thrust angles reached (delta_r, delta_d, spin) */
+  int saturated;         /* out: the tilt was limited by wrist.saturate */
+  int rate_limited;      /* out: the step was limited by max_joint_rate */
+} auv_drive_t;
+
+#define DRIVE_BISECTIONS 12 /* actuation._RATE_BISECTIONS */
+
+/* SphericalWrist.saturate: R with its tilt limited to max_tilt (azimuth and spin
+ * kept); returns 1 when limited. out must not alias R. */
+static int wrist_saturate(const auv_planner_t* p, const double R[9], double out[9]) {
+  if (tilt(R) <= p->max_tilt) {
+    memcpy(out, R, 9 * sizeof(double));
+    return 0;
+  }
+  double tt[3];
+  tilt_torsion(R, tt);
+  from_tilt_torsion(tt[0], p->max_tilt, tt[2], out);
+  return 1;
+}
+
+/* ThrustVectorDrive.command's kinematics for the control step [t, t + period]: a is the
+ * clipped action (pan, tilt, spin rate elements), ramp the drive's reference ramp as
+ * 11 doubles (theta0[3], theta1[3], rate[3], t0, period: the head of ramp.c's
+ * auv_ramp_t), read (theta1: the angles to continue from) and written. p holds the
+ * wrist (its IK constants and max_tilt; the planner settings are unused). Returns 0,
+ * or -1 (nothing written) when an IK fails, where the Python raises UnreachableError. */
+AUV_EXPORT int auv_planner_drive_command(const auv_planner_t* p, auv_drive_t* dr,
+                                         const double a[3], double period, double t,
+                                         double ramp[11]) {
+  const double* prev = ramp + 3;
+  double target[3] = {a[0] * dr->scale[0], a[1] * dr->scale[1],
+                      dr->command[2] + a[2] * dr->scale[2] * period};
+  double Rd[9], R[9], theta[3], diff[3];
+  orientation_fast(target[0], target[1], target[2], Rd);
+  int saturated = wrist_saturate(p, Rd, R);
+  if (wrist_ik(p, R, prev, theta)) return -1;
+  double limit = dr->max_joint_rate * period;
+  for (int i = 0; i < 3; i++) diff[i] = theta[i] - prev[i];
+  int rate_limited = np_absmax3(diff) > limit;
+  if (rate_limited) {
+    /* The bisection along the thrust angles from the last command. */
+    double start[3], lo = 0.0, hi = 1.0, theta_lo[3], cmd_lo[3];
+    memcpy(start, dr->command, sizeof start);
+    memcpy(theta_lo, prev, sizeof theta_lo);
+    memcpy(cmd_lo, start, sizeof cmd_lo);
+    for (int n = 0; n < DRIVE_BISECTIONS; n++) {
+      double mid = 0.5 * (lo + hi), cmd[3], th[3];
+      for (int i = 0; i < 3; i++) cmd[i] = start[i] + mid * (target[i] - start[i]);
+      orientation_fast(cmd[0], cmd[1], cmd[2], Rd);
+      wrist_saturate(p, Rd, R);
+      if (wrist_ik(p, R, prev, th)) return -1;
+      for (int i = 0; i < 3; i++) diff[i] = th[i] - prev[i];
+      if (np_absmax3(diff) <= limit) {
+        lo = mid;
+        memcpy(theta_lo, th, sizeof th);
+        memcpy(cmd_lo, cmd, sizeof cmd);
+      } else {
+        hi = mid;
+      }
+    }
+    memcpy(theta, theta_lo, sizeof theta);
+    memcpy(target, cmd_lo, sizeof target);
+  }
+  memcpy(dr->command, target, sizeof target);
+  dr->saturated = saturated;
+  dr->rate_limited = rate_limited;
+  for (int i = 0; i < 3; i++) {
+    ramp[i] = ramp[3 + i]; /* theta0 = the old theta1 */
+    ramp[3 + i] = theta[i];
+    ramp[6 + i] = (theta[i] - ramp[i]) / period;
+  }
+  ramp[9] = t;
+  ramp[10] = period;
+  return 0;
+}
+
+/* sizeof(auv_drive_t), for the ctypes mirror's check. */
+AUV_EXPORT long auv_planner_drive_size(void) { return (long)sizeof(auv_drive_t); }

@@ -26,7 +26,7 @@ from auv_mj.kinematics.errors import SingularityError, UnreachableError
 from auv_mj.plant import native
 
 __all__ = ["COMMAND_FN", "PLANNER_NCFG", "CompiledPlanner", "SetpointStruct",
-           "planner_config"]
+           "planner_config", "wrist_config"]
 
 PLANNER_NCFG = 31
 """Length of :func:`planner_config` (``AUV_PLANNER_NCFG`` in planner.c)."""
@@ -103,6 +103,20 @@ def planner_config(planner: WristPlanner) -> np.ndarray:
         1.0 if planner.spin_mode == "paper" else 0.0,
         planner.max_condition, planner.step, planner.max_rate, planner.max_accel,
         planner.soft_zone, planner.clip, *gov, *np.asarray(planner._prev, dtype=float),
+    ], dtype=np.float64)
+    assert cfg.size == PLANNER_NCFG
+    return cfg
+
+
+def wrist_config(wrist: wk.SphericalWrist) -> np.ndarray:
+    """A configuration for ``auv_planner_new`` that carries ``wrist`` alone (fields 0-13
+    as :func:`planner_config`), with neutral planner settings (no governor, no limits,
+    a step of 1 s, theta0 = 0): for planner.c's functions that use only the wrist's
+    kinematics (``auv_planner_ik``, ``auv_planner_drive_command``)."""
+    cfg = np.array([
+        wrist.alpha1, wrist.alpha2, wrist._s1, wrist._c1, wrist._ca2, float(wrist.mode),
+        wrist.max_tilt, *wk._COS_ETA, *wk._SIN_ETA, wk._REACH_TOL,
+        0.0, math.inf, 1.0, math.inf, math.inf, 0.0, 1.0, *([0.0] * 7), 0.0, 0.0, 0.0,
     ], dtype=np.float64)
     assert cfg.size == PLANNER_NCFG
     return cfg
