@@ -188,6 +188,7 @@ from auv_mj.run.telemetry import _Sampler
 go, original = Path(sys.argv[1]), _Sampler.row
 
 def row(self, loop):  # held at its first row (either loop logs through here)
+    (go.parent / "held").touch()  # the run is under way: signals land here
     while not go.exists():
         time.sleep(0.01)
     return original(self, loop)
@@ -199,8 +200,8 @@ sys.exit(main(sys.argv[2:]))
 
 
 def _held_run(tmp_path: Path, out: Path, go: Path) -> subprocess.Popen:
-    """Start ``auv-mj run tiny --out OUT`` held at its first logged row; return once its
-    partial folder exists (the run is under way)."""
+    """Start ``auv-mj run tiny --out OUT`` held at its first logged row; return once it
+    is held there (its partial folder exists, its simulator is built)."""
     driver = tmp_path / "held.py"
     driver.write_text(_HELD)
     proc = subprocess.Popen(
@@ -208,9 +209,9 @@ def _held_run(tmp_path: Path, out: Path, go: Path) -> subprocess.Popen:
          str(out), "--no-rerun", "--no-report"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    partial = out.with_name(f".{out.name}.partial")
+    partial, held = out.with_name(f".{out.name}.partial"), tmp_path / "held"
     deadline = time.monotonic() + 120
-    while not partial.exists():
+    while not (partial.exists() and held.exists()):
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
             raise AssertionError(f"the held run did not start: {proc.communicate()}")
@@ -220,7 +221,7 @@ def _held_run(tmp_path: Path, out: Path, go: Path) -> subprocess.Popen:
 
 def _leftovers(tmp_path: Path) -> list[str]:
     return sorted(p.name for p in tmp_path.iterdir()
-                  if p.name not in ("tiny.toml", "held.py", "go"))
+                  if p.name not in ("tiny.toml", "held.py", "go", "held"))
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused(tmp_path, capsys):

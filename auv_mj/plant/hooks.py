@@ -97,17 +97,19 @@ _forced: str | None = None  # _set_dispatcher()
 
 def _dispatch_raw(m_ptr: int, d_ptr: int) -> None:
     global _untracked, _pending
-    entry = _MODELS.get(m_ptr)
-    if entry is None:
-        return
-    data = _DATAS.get(d_ptr)
-    if data is None:
-        _untracked += 1
-        return
-    if _pending is not None:
-        return  # a hook failed earlier in this step: stop adding forces
-    model = entry[0]
+    # The whole body under the try: an exception that leaves a ctypes callback is
+    # printed and dropped, and a KeyboardInterrupt can arrive at any bytecode.
     try:
+        entry = _MODELS.get(m_ptr)
+        if entry is None:
+            return
+        data = _DATAS.get(d_ptr)
+        if data is None:
+            _untracked += 1
+            return
+        if _pending is not None:
+            return  # a hook failed earlier in this step: stop adding forces
+        model = entry[0]
         for hook in entry[1]:
             hook(model, data)
     except BaseException as exc:  # re-raised by raise_pending() after the step
