@@ -43,12 +43,6 @@ struct auv_loop {
   double c_t, c_spin0, c_rate0, c_trim, c_trim_acc, c_here[3];
 };
 
-static void cross3(const double a[3], const double b[3], double out[3]) {
-  /* auv_mj.base.frames.cross */
-  out[0] = a[1] * b[2] - a[2] * b[1];
-  out[1] = a[2] * b[0] - a[0] * b[2];
-  out[2] = a[0] * b[1] - a[1] * b[0];
-}
 
 /* row-major 3x3: out = A^T B (at) or A B */
 static void mat_tmul(const double* A, const double* B, double* out) {
@@ -150,7 +144,7 @@ static void pull(auv_loop_t* L, mjData* d, double u) {
     cb[i] = d->xpos[3 * h + i] + Rc - d->xipos[3 * h + i];
   }
   double t[3];
-  cross3(cb, f, t);
+  auv_cross3(cb, f, t);
   for (int i = 0; i < 3; i++) {
     d->xfrc_applied[6 * h + i] = f[i];
     d->xfrc_applied[6 * h + 3 + i] = t[i];
@@ -277,7 +271,7 @@ static int load_torque(const auv_loop_t* L, const mjModel* m, const mjData* d,
     r[2] = r[2] - (bz - B * O[2]);
   }
   double tau[3];
-  cross3(r, g, tau);
+  auv_cross3(r, g, tau);
   const double* xm = d->xmat + 9 * c->platform_body;
   const double n[3] = {xm[2], xm[5], xm[8]};
   if (c->duct_forces) {
@@ -293,7 +287,7 @@ static int load_torque(const auv_loop_t* L, const mjModel* m, const mjData* d,
     auv_k_ring_wing_force(L->P, n, v, F);
     const double* p = d->site_xpos + 3 * c->duct_site;
     const double arm[3] = {p[0] - O[0], p[1] - O[1], p[2] - O[2]};
-    cross3(arm, F, t_f);
+    auv_cross3(arm, F, t_f);
     for (int i = 0; i < 3; i++) tau[i] = tau[i] + t_f[i];
   }
   if (c->duct_torque) {
@@ -324,7 +318,7 @@ static int load_torque(const auv_loop_t* L, const mjModel* m, const mjData* d,
     const double* x = d->xipos + 3 * c->prox[i];
     const double arm[3] = {x[0] - O[0], x[1] - O[1], x[2] - O[2]};
     double t_i[3];
-    cross3(arm, g, t_i);
+    auv_cross3(arm, g, t_i);
     double q = -(J[i] * tw[0] + J[3 + i] * tw[1] + J[6 + i] * tw[2]) -
                c->prox_mass[i] * (t_i[0] * ua[0] + t_i[1] * ua[1] + t_i[2] * ua[2]);
     if (c->prox_buoy[i]) {
@@ -336,7 +330,7 @@ static int load_torque(const auv_loop_t* L, const mjModel* m, const mjData* d,
                             xb[1] + R[3] * cc[0] + R[4] * cc[1] + R[5] * cc[2] - O[1],
                             xb[2] + R[6] * cc[0] + R[7] * cc[1] + R[8] * cc[2] - O[2]};
       double t_c[3];
-      cross3(pc, g, t_c);
+      auv_cross3(pc, g, t_c);
       q = q + c->prox_buoy_mass[i] * (t_c[0] * ua[0] + t_c[1] * ua[1] + t_c[2] * ua[2]);
     }
     joint[i] = q;

@@ -121,20 +121,10 @@ struct auv_planner {
  * Python's arithmetic helpers
  * --------------------------------------------------------------------------------- */
 
-/* Python's float x % y (Objects/floatobject.c float_rem): the sign of y. */
-static double py_mod(double x, double y) {
-  double mod = fmod(x, y);
-  if (mod != 0.0 || isnan(mod)) {
-    if ((y < 0.0) != (mod < 0.0)) mod += y;
-  } else {
-    mod = copysign(0.0, y);
-  }
-  return mod;
-}
 
 /* frames.wrap_closed: an angle (rad) to (-pi, pi]. */
 static double wrap_closed(double x) {
-  double r = AUV_CTL_PI - py_mod(AUV_CTL_PI - x, AUV_CTL_TWO_PI);
+  double r = AUV_CTL_PI - auv_py_mod(AUV_CTL_PI - x, AUV_CTL_TWO_PI);
   if (r <= -AUV_CTL_PI) r += AUV_CTL_TWO_PI; /* rounding of the modulo */
   return r;
 }

@@ -84,28 +84,12 @@ static double dot3(const double a[3], const double b[3]) {
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-/* frames.cross */
-static void cross3(const double a[3], const double b[3], double out[3]) {
-  out[0] = a[1] * b[2] - a[2] * b[1];
-  out[1] = a[2] * b[0] - a[0] * b[2];
-  out[2] = a[0] * b[1] - a[1] * b[0];
-}
 
-/* Python's float x % y (Objects/floatobject.c float_rem): the sign of y. */
-static double py_mod(double x, double y) {
-  double mod = fmod(x, y);
-  if (mod != 0.0 || isnan(mod)) {
-    if ((y < 0.0) != (mod < 0.0)) mod += y;
-  } else {
-    mod = copysign(0.0, y);
-  }
-  return mod;
-}
 
 /* frames.angle_deg(a, b) */
 static double angle_deg(const double a[3], const double b[3]) {
   double c[3];
-  cross3(a, b, c);
+  auv_cross3(a, b, c);
   return degrees(atan2(sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]),
                        a[0] * b[0] + a[1] * b[1] + a[2] * b[2]));
 }
@@ -151,7 +135,7 @@ static void plane_error(auv_row_t* R, const double r[3], const double w[3], cons
   if (speed > R->cfg.rest_rate) {
     const double u[3] = {tangent[0] / speed, tangent[1] / speed, tangent[2] / speed};
     double m[3];
-    cross3(r, u, m);
+    auv_cross3(r, u, m);
     if (R->has_normal && dot3(m, R->normal) < 0.0)
       for (int i = 0; i < 3; i++) m[i] = -m[i];
     for (int i = 0; i < 3; i++) R->normal[i] = m[i];
@@ -160,13 +144,13 @@ static void plane_error(auv_row_t* R, const double r[3], const double w[3], cons
   if (!R->has_normal) {
     const double c = auv_pymin(auv_pymax(dot3(n, r), -1.0), 1.0);
     double k[3];
-    cross3(r, n, k);
+    auv_cross3(r, n, k);
     out[0] = degrees(atan2(sqrt(dot3(k, k)), c));
     out[1] = 0.0;
     return;
   }
   double t[3];
-  cross3(R->normal, r, t);
+  auv_cross3(R->normal, r, t);
   out[0] = degrees(asin(auv_pymin(auv_pymax(dot3(n, R->normal), -1.0), 1.0)));
   out[1] = degrees(atan2(dot3(n, t), dot3(n, r)));
 }
@@ -174,7 +158,7 @@ static void plane_error(auv_row_t* R, const double r[3], const double w[3], cons
 /* simulator._small_angle(a, b): the angle between two unit vectors */
 static double small_angle(const double a[3], const double b[3]) {
   double c[3];
-  cross3(a, b, c);
+  auv_cross3(a, b, c);
   return atan2(sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]), dot3(a, b));
 }
 
@@ -270,7 +254,7 @@ AUV_EXPORT int auv_row_fill(auv_row_t* R, const mjData* d, double* out) {
   const double err = angle_deg(n_ref, n);
   plane_error(R, n_ref, rate, n, plane);
   for (int k = 0; k < 3; k++) *o++ = st->cmd[k];
-  *o++ = py_mod(degrees(st->spin) + 180.0, 360.0) - 180.0; /* frames.wrap_deg */
+  *o++ = auv_py_mod(degrees(st->spin) + 180.0, 360.0) - 180.0; /* frames.wrap_deg */
   *o++ = degrees(ref[0]);
   *o++ = degrees(ref[1]);
   *o++ = (sp && (sp->tilt_limited || sp->dexterity_limited)) ? 1.0 : 0.0;
