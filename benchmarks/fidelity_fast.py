@@ -8,7 +8,9 @@ guided mission), with each run's wall time and, for the metrics
 ``tests/test_fast_fidelity.py`` holds (``TOLERANCES``, each with its reason), the
 tolerance and whether the difference is within it. ``--json FILE`` also writes every
 metric of both runs; ``--from-json FILE`` prints the tables of such a file without
-running anything.
+running anything. ``--speed-nudge V`` changes every run's initial speed by V m/s (both
+models): how far a figure moves under such a change is how reproducible it is
+(docs/fidelity-fast.md, "How reproducible the guided figures are").
 
 ``--drive`` prints instead what the fast drive leaves out (docs/fidelity-fast.md, "What
 it drops"): at a fixed tilt of the duct (0, 10, 20 deg; clamped hull in still water,
@@ -18,12 +20,13 @@ the screw's absolute speed and the motor's torque (mean +- half their peak-to-pe
 thrust-axis error with the screw off and on, in both models.
 
 Usage: ``python benchmarks/fidelity_fast.py [NAME ...] [--duration S] [--jobs N]
-[--json FILE | --from-json FILE] [--all-metrics] | --drive``.
+[--speed-nudge V] [--json FILE | --from-json FILE] [--all-metrics] | --drive``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -67,11 +70,15 @@ SHOWN = (
 )
 
 
-def run(name: str, fidelity: str, duration: float | None) -> dict:
-    """One bundled scenario at one fidelity: its metrics, wall time and simulated time."""
+def run(name: str, fidelity: str, duration: float | None, speed_nudge: float = 0.0) -> dict:
+    """One bundled scenario at one fidelity: its metrics, wall time and simulated time
+    (``speed_nudge``: m/s added to the scenario's initial speed)."""
     path = next(p for p in bundled_scenarios() if p.stem == name)
     sc = load_scenario(path, duration=duration, rerun=False, report=False)
     sc = sc.replace(params=with_overrides(sc.params, {"simulation.fidelity": fidelity}))
+    if speed_nudge:
+        sc = sc.replace(initial=dataclasses.replace(
+            sc.initial, speed_m_s=sc.initial.speed_m_s + speed_nudge))
     t0 = time.perf_counter()
     result = simulate(sc)
     wall = time.perf_counter() - t0
@@ -179,6 +186,8 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=None,
                     help="simulated seconds (default: each scenario's duration_s)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
+    ap.add_argument("--speed-nudge", type=float, default=0.0,
+                    help="m/s added to every run's initial speed (reproducibility)")
     ap.add_argument("--json", default=None, help="write every metric here")
     ap.add_argument("--from-json", default=None, help="print the tables of this file")
     ap.add_argument("--all-metrics", action="store_true")
@@ -195,7 +204,8 @@ def main() -> None:
         names = [p.stem for p in bundled_scenarios() if not args.names or p.stem in args.names]
         jobs = [(n, f) for n in names for f in ("full", "fast")]
         with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-            futures = {job: pool.submit(run, *job, args.duration) for job in jobs}
+            futures = {job: pool.submit(run, *job, args.duration, args.speed_nudge)
+                       for job in jobs}
             results = {job: fut.result() for job, fut in futures.items()}
         out = {n: {f: results[(n, f)] for f in ("full", "fast")} for n in names}
         if args.json:

@@ -1,10 +1,11 @@
 """The fast fidelity (``[simulation] fidelity = "fast"``, docs/fidelity-fast.md): its model,
 its simulator read-outs, the switches that select it, and its agreement with the full model.
 
-The full-length comparison of every bundled scenario is marked ``slow`` (about 15 CPU
-minutes for both models on the 2-core development machine: ``pytest -m slow
-tests/test_fast_fidelity.py``); the default suite compares two short runs against the same
-tolerances. ``python benchmarks/fidelity_fast.py`` prints the tables of docs/fidelity-fast.md.
+The full-length comparison of every bundled scenario is marked ``slow`` (about 2 CPU
+minutes for both models with the compiled control loop on the 2-core development
+machine: ``pytest -m slow tests/test_fast_fidelity.py``); the default suite compares two
+short runs against the same tolerances. ``python benchmarks/fidelity_fast.py`` prints the
+tables of docs/fidelity-fast.md.
 """
 
 from __future__ import annotations
@@ -320,7 +321,11 @@ def test_an_environment_loads_the_fast_model_from_task_kwargs():
 # --------------------------------------------------------------------------------------
 # metric -> (absolute, relative tolerance, reason): the fast model agrees where
 # |fast - full| <= absolute + relative * |full|. The figures quoted are the largest
-# differences over the bundled scenarios at full length (benchmarks/fidelity_fast.py).
+# differences over the bundled scenarios at full length (benchmarks/fidelity_fast.py,
+# re-measured at a991404 with the appendages' buoyancy on; docs/fidelity-fast.md). "Within
+# a model" figures: the same guided mission run again with the initial speed changed by
+# 1e-9 and 1e-6 m/s (docs/fidelity-fast.md, "How reproducible the guided figures are"),
+# which bounds how closely two models can agree on a figure set by the turns.
 # Not here, because the fast model leaves out what sets them: the total thrust-axis
 # error (rms_thrust_error_deg, max_thrust_error_deg: the Cardan's 2/rev torque and
 # bending moment on the duct nearly triple the full paper mission's, 0.073 deg with the
@@ -330,60 +335,80 @@ def test_an_environment_loads_the_fast_model_from_task_kwargs():
 TOLERANCES: dict[str, tuple[float, float, str]] = {
     "mean_speed_m_s": (0.0, 0.005,
         ("the droop Q / kv slows the screw by 0.05 %; implicitfast and the dropped 2/rev"
-        " ripple do the rest: at most 0.21 % (tight_turn)")),
+        " ripple do the rest: at most 0.19 % (tight_turn)")),
     "final_speed_m_s": (0.01, 0.005,
-        ("as the mean, at one instant of a guided mission's speed loop: at most 0.42 %"
+        ("as the mean, at one instant of a guided mission's speed loop: at most 0.38 %"
         " (tight_turn)")),
-    "distance_m": (0.0, 0.005, "follows the speed: at most 0.21 % (tight_turn)"),
+    "distance_m": (0.0, 0.005, "follows the speed: at most 0.20 % (tight_turn)"),
     "max_depth_change_m": (0.05, 0.05,
         ("the timed runs have no depth control and drift with the hull's trim;"
-        " implicitfast's first-order error shifts the drift (straight_1000rpm: 0.614 m"
-        " at 1 ms, 0.631 m at 0.5 ms, full 0.638 m): 0.068 m of 0.745 (cross_current),"
-        " 0.27 m of 8.4 (turn)")),
+        " implicitfast's first-order error shifts the drift (straight_1000rpm: 0.616 m"
+        " at 1 ms, 0.633 m at 0.5 ms, full 0.640 m): 0.069 m of 0.743 (cross_current),"
+        " 0.25 m of 6.26 (turn)")),
     "heading_change_deg": (1.0, 0.05,
-        ("wrapped to +-180 deg: the turn's -87 deg is -447 deg unwrapped, and its 3.4 deg"
-        " difference 0.8 % of the turn; the others within 0.16 deg")),
+        ("wrapped to +-180 deg: the turn's -90 deg is -450 deg unwrapped, and its 3.4 deg"
+        " difference 0.8 % of the turn; the others within 0.12 deg")),
     "max_lateral_offset_m": (0.05, 0.02,
-        "0.2 m of 23.5 (turn, 0.85 %), 0.018 m of 0.47 (straight_1000rpm_trim)"),
+        "0.20 m of 23.3 (turn, 0.85 %), 0.06 m of 19.1 (tight_turn)"),
     "max_abs_roll_deg": (0.2, 0.1,
-        ("the guided missions' peak roll, in the turns where the wrist saturates: 0.52 deg"
-        " of 6.8 (survey_still); the timed runs within 0.01 deg")),
+        ("the guided missions' peak roll, in the turns where the wrist saturates: 0.37 deg"
+        " of 2.16 (survey_still); the timed runs within 0.014 deg")),
     "mean_roll_deg": (0.05, 0.0,
         ("the screw torque's heel, the same torque pair about the roll axis: at most"
-        " 0.018 deg")),
-    "max_abs_pitch_deg": (0.1, 0.05,
-        "0.24 deg of 7.2 (turn, 3.4 %), 0.12 deg of 1.8 (survey_cross_current)"),
+        " 0.014 deg (paper_mission_free)")),
+    "max_abs_pitch_deg": (0.4, 0.05,
+        ("in a guided mission the peak is one transient of a turn, where the wrist works"
+        " at the cone's edge with its motors clamped and the thrust axis swings by"
+        " degrees (max_thrust_error_deg 12.0 full, 16.6 fast in survey_still, not held);"
+        " with the duct's buoyancy the pitch the duct's weight gave is gone and the peak,"
+        " 0.2-0.9 deg, is that transient: within a model it moves by 0.30 deg (full,"
+        " survey_still: 0.56 to 0.86) and 0.39 (fast: 0.48 to 0.88), so the floor is the"
+        " peak's own reproducibility, 0.4 deg. Measured: 0.32 deg of 0.56"
+        " (survey_still), 0.14 of 0.54 (survey_cross_current); the timed runs 0.22 deg"
+        " of 5.2 (turn, 4.2 %)")),
     "final_screw_speed_rad_s": (0.1, 0.005,
         ("the full model's shaft swings with the Cardan's 2/rev ripple (+-0.46 rad/s at 10"
         " deg of tilt), which the last sample catches anywhere, and the droop: 0.38 rad/s"
         " of 104.3 (turn)")),
     "rms_axis_error_deg": (0.01, 0.35,
-        ("the same error's part out of the ideal plane: 29 % less (smoke) to 19 % more"
-        " (tight_turn)")),
+        ("the same error's part out of the ideal plane: 45 % less (turn, 0.010 of 0.022"
+        " deg), 34 % less (survey_cross_current) to 0.7 % more (depth_step)")),
     "max_servo_current_a": (0.5, 0.0,
         ("the wrist motors' peak current, both at the 15 A limit in the guided missions:"
-        " at most 0.32 A apart (depth_step)")),
-    "servo_saturation_fraction": (0.03, 0.0, "at most 0.019 apart (survey_still)"),
+        " at most 0.26 A apart (paper_mission_free)")),
+    "servo_saturation_fraction": (0.03, 0.25,
+        ("the wrist clamps in the guided turns; the fast one clamps less in each mission:"
+        " the Cardan's bending moment on the duct (Q tan(beta/2), 0.14 N m at the cone's"
+        " edge at the turns' 0.35 N m of screw torque) and its 2/rev ripple load the full"
+        " model's motors, a small part of their load while they held the duct's weight"
+        " (0.87 N m at the edge) and most of it now that its buoyancy leaves 0.10 N m"
+        " (fidelity_fast.py --drive: the held wrist's currents 0.2 A apart at 20 deg, of"
+        " 0.3 A), so the difference grows with the clamping: 0.032 of 0.151 (tight_turn,"
+        " 21 %), 0.020 of 0.127 (survey_cross_current); within the fast model the"
+        " tight turn's fraction moves by 0.025 (0.094 to 0.119); the floor, 0.03, is the"
+        " surveys' before the buoyancy (0.019 apart)")),
     "mean_duct_rate_rpm": (1.0, 0.1,
-        "the trim's duct spin: 1.9 rpm of 17.6 (survey_cross_current)"),
+        "the trim's duct spin: 0.49 rpm of 18.1 (survey_cross_current)"),
     # guided missions
-    "cross_track_rms_m": (0.01, 0.05, "0.0074 m of 0.25 (survey_cross_current)"),
-    "cross_track_max_m": (0.05, 0.1, "0.017 m of 0.77 (survey_cross_current)"),
-    "depth_error_rms_m": (0.002, 0.05, "0.0007 m of 0.019 (survey_still)"),
+    "cross_track_rms_m": (0.01, 0.05, "0.0072 m of 0.25 (survey_cross_current)"),
+    "cross_track_max_m": (0.05, 0.1, "0.014 m of 0.76 (survey_cross_current)"),
+    "depth_error_rms_m": (0.002, 0.05, "0.0005 m of 0.005 (survey_still)"),
     "heading_error_rms_deg": (0.1, 0.03,
-        "0.21 deg of 39.1 (tight_turn), 0.096 deg of 5.96 (survey_cross_current)"),
-    "roll_rms_deg": (0.05, 0.03, "0.029 deg of 1.76 (survey_cross_current)"),
-    "speed_error_rms_m_s": (0.005, 0.05, "0.0047 m/s of 0.167 (tight_turn)"),
-    "time_to_complete_s": (0.5, 0.0, "at most 0.08 s (survey_still)"),
-    "step_rise_max_s": (0.2, 0.03, "0.12 s of 6.26 (tight_turn)"),
+        "0.20 deg of 39.0 (tight_turn), 0.090 deg of 5.93 (survey_cross_current)"),
+    "roll_rms_deg": (0.05, 0.03, "0.038 deg of 0.52 (survey_cross_current)"),
+    "speed_error_rms_m_s": (0.005, 0.05, "0.0045 m/s of 0.168 (tight_turn)"),
+    "time_to_complete_s": (0.5, 0.0, "at most 0.06 s (survey_still)"),
+    "step_rise_max_s": (0.2, 0.03, "0.10 s of 6.22 (tight_turn)"),
     "step_overshoot_max_pct": (0.2, 0.0, "0.0007 points (depth_step)"),
     "screw_energy_j": (0.0, 0.15,
         ("the full model's Cardan bending moment does work on the moving wrist, and its"
         " 2/rev torque ripple drives the motor's power below zero at low load, which the"
-        " metric (power drawn only) does not credit back: 11.4 % less (tight_turn), 0.24 %"
+        " metric (power drawn only) does not credit back: 11.2 % less (tight_turn), 0.25 %"
         " in depth_step (little steering)")),
     "servo_energy_j": (0.0, 0.15,
-        "the wrist motors' side of the same exchange: 11.4 % more (tight_turn)"),
+        ("the wrist motors' side of the same exchange, and their clamping in the turns"
+        " (servo_saturation_fraction): 8.6 % less (survey_cross_current; within the fast"
+        " model 2021 to 2270 J) to 4.2 % more (tight_turn)")),
 }
 
 MAX_FAST_WRIST_CLOSURE = 2e-4
@@ -456,6 +481,6 @@ def _bundled_names():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", _bundled_names())
 def test_the_fast_fidelity_agrees_with_the_full_model_on_every_bundled_scenario(name):
-    """Each bundled scenario at its full length in both models (about 15 CPU minutes in
-    all on the 2-core machine)."""
+    """Each bundled scenario at its full length in both models (about 2 CPU minutes in
+    all on the 2-core machine with the compiled loop)."""
     _assert_agree(name, None)
