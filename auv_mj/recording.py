@@ -31,11 +31,17 @@ One timeline, ``sim_time`` (a duration, seconds). Everything time-varying is sen
 columnar with ``send_columns``, a block of samples at a time while the run goes (the
 recorder copies the body poses and the row at the log rate, which is what keeps its
 overhead small, and holds one block: its memory does not grow with the run); the
-track, the planned path and the blueprint when it ends.
+track, the planned path and the blueprint when it ends. The file is streamed without
+its footer (the index of its chunks, which rerun's file sink would otherwise hold in
+memory for the whole run) and given it when the recorder closes (:meth:`RerunRecorder.close`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -120,12 +126,22 @@ class RerunRecorder:
     """Streams a run into a rerun recording (``.rrd``) as it goes, in bounded memory.
 
     The recorder keeps :attr:`BLOCK` samples (the body poses and the time-series row
-    of each, about 7 MB) and sends them, columnar, a block at a time: the file grows
-    with the run and the recorder does not. (rerun's file sink keeps an index entry
-    per chunk sent, for the file's footer: measured at about 0.6 kB, so with one chunk
-    per entity and block, about 5 MB per simulated hour at the default 50 Hz.) The track
-    (``world/trajectory``, static) keeps at most :attr:`TRACK_POINTS` points: every
-    sample while there are fewer, else every k-th (k doubling as needed) and the last.
+    of each, about 7 MB) and sends them, columnar, a block at a time (one chunk per
+    entity: 136 for a guided run), waiting for the file's writer every
+    :attr:`CHUNKS_IN_FLIGHT` chunks, so that no more are queued: the file grows with the
+    run and the recorder does not. The track (``world/trajectory``, static) keeps at
+    most :attr:`TRACK_POINTS` points: every sample while there are fewer, else every
+    k-th (k doubling as needed) and the last.
+
+    rerun's file sink, when it writes the file's footer (the manifest of every chunk,
+    which ``RrdReader(path).store()`` and the viewer's random access read), keeps each
+    chunk's entry in memory until it closes: the one part of a run's memory that grew
+    with its duration (1.7 to 3.6 kB per chunk, some 20 MB per simulated hour at 50 Hz:
+    docs/outputs.md, "Long runs"). So the stream is written without the footer and
+    :meth:`close` copies it, chunk for chunk, into a file with one (about 1 s per
+    100 MB), which replaces it: the same chunks, recording id and blueprint.
+    :attr:`INDEX_WHILE_STREAMING` (True) streams with the footer as before, for
+    comparison (``benchmarks/memory_flat.py --index-while-streaming``).
 
     Args:
         name: the scenario name (the recording's name in the viewer).
@@ -135,11 +151,14 @@ class RerunRecorder:
 
     BLOCK = 4096
     TRACK_POINTS = 20000
+    CHUNKS_IN_FLIGHT = 32
+    INDEX_WHILE_STREAMING = False
 
     def __init__(self, name: str, path: str | Path | None = None):
         self.name = name
         self.path = Path(path) if path is not None else None
         self.samples = 0
+        self.chunks_sent = 0  # send_columns calls: one chunk per entity and block
         self._groups: dict[str, str] | None = None
         self._rec = None
         self._done = False
@@ -153,6 +172,7 @@ class RerunRecorder:
         self._track = np.empty((0, 3))
         self._stride = 1
         self._last = None  # the last hull position
+        self._blueprint = None  # sent at the end (write)
 
     def start(self, columns) -> None:
         """The time series' (column, group) pairs, before the first sample: from here
@@ -203,6 +223,18 @@ class RerunRecorder:
             self._waiting.append(tuple(x.copy() for x in block))
         self._new_block()
 
+    def flush(self) -> None:
+        """Block until what was sent so far is written to the file."""
+        if self._rec is not None:
+            self._rec.flush()
+
+    def held_bytes(self) -> int:
+        """The bytes of the arrays the recorder holds (its block, the track, the blocks
+        waiting for the stream)."""
+        arrays = [getattr(self, k, None) for k in ("_rows", "_pos", "_quat", "_screw_at")]
+        arrays += [self._track] + [x for block in self._waiting for x in block]
+        return sum(a.nbytes for a in arrays if a is not None)
+
     def _column(self, rows: np.ndarray, name: str) -> np.ndarray:
         return rows[:, self._names.index(name)]
 
@@ -225,7 +257,11 @@ class RerunRecorder:
         import rerun as rr
 
         rec = rr.RecordingStream(APPLICATION_ID)
-        rec.save(str(self.path))
+        if self.INDEX_WHILE_STREAMING:  # the sink indexes every chunk, in memory
+            rec.save(str(self.path))
+        else:  # no footer while streaming; close() adds it
+            with _without_footer_warning():
+                rec.save(str(self.path), write_footer=False)
         rec.send_recording_name(self.name)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         geometry = sim.geometry.bodies
@@ -253,38 +289,36 @@ class RerunRecorder:
 
         rec = self._rec
         index = [rr.TimeColumn("sim_time", duration=rows[:, 0])]
+
+        def send(entity: str, columns) -> None:  # one chunk
+            if self.chunks_sent % self.CHUNKS_IN_FLIGHT == 0:
+                rec.flush()  # the chunks sent before it written
+            rec.send_columns(entity, indexes=index, columns=columns)
+            self.chunks_sent += 1
+
         quat = quat[:, :, [1, 2, 3, 0]]  # wxyz -> xyzw
         for j, b in enumerate(self._bodies):
-            rec.send_columns(
-                f"world/auv/{b}", indexes=index,
-                columns=rr.Transform3D.columns(translation=pos[:, j], quaternion=quat[:, j]),
-            )
+            send(f"world/auv/{b}",
+                 rr.Transform3D.columns(translation=pos[:, j], quaternion=quat[:, j]))
         col = self._names.index
         axis = rows[:, [col(f"thrust_axis_{c}") for c in "xyz"]]
         scale = THRUST_ARROW_M * rows[:, col("screw_speed_rad_s")] / self._max_speed
-        rec.send_columns(
-            "world/auv/thrust", indexes=index,
-            columns=rr.Arrows3D.columns(origins=screw_at, vectors=axis * scale[:, None]),
-        )
+        send("world/auv/thrust",
+             rr.Arrows3D.columns(origins=screw_at, vectors=axis * scale[:, None]))
         hull = rows[:, [col(f"hull_{c}_m") for c in "xyz"]]
         current = rows[:, [col(f"current_{c}_m_s") for c in "xyz"]]
-        rec.send_columns(
-            "world/current", indexes=index,
-            columns=rr.Arrows3D.columns(origins=hull + [0.0, 0.0, CURRENT_ARROW_LIFT_M],
-                                        vectors=current),
-        )
+        send("world/current",
+             rr.Arrows3D.columns(origins=hull + [0.0, 0.0, CURRENT_ARROW_LIFT_M],
+                                 vectors=current))
         for entity, (column, factor) in DERIVED_PLOTS.items():
             if column in self._names:
-                rec.send_columns(
-                    f"plots/{entity}", indexes=index,
-                    columns=rr.Scalars.columns(scalars=rows[:, col(column)] * factor))
+                send(f"plots/{entity}",
+                     rr.Scalars.columns(scalars=rows[:, col(column)] * factor))
         for j, column in enumerate(self._names):
             if column == "t_s":
                 continue
-            rec.send_columns(
-                f"plots/{self._groups.get(column, 'other')}/{column}", indexes=index,
-                columns=rr.Scalars.columns(scalars=np.ascontiguousarray(rows[:, j])),
-            )
+            send(f"plots/{self._groups.get(column, 'other')}/{column}",
+                 rr.Scalars.columns(scalars=np.ascontiguousarray(rows[:, j])))
 
     def write(self, path: str | Path, sim, series: dict[str, np.ndarray] | None = None,
               groups: dict[str, str] | None = None, *, waypoints=None) -> None:
@@ -325,17 +359,81 @@ class RerunRecorder:
                                                        colors=[[150, 150, 150]]), static=True)
             rec.log("world/plan/waypoints", rr.Points3D(planned, radii=0.12,
                                                         colors=[[120, 120, 120]]), static=True)
-        rec.send_blueprint(default_blueprint(_plan_frame(self._lo, self._hi, planned)),
-                           make_active=False, make_default=True)
+        self._blueprint = default_blueprint(_plan_frame(self._lo, self._hi, planned))
+        rec.send_blueprint(self._blueprint, make_active=False, make_default=True)
         self.close()
 
     def close(self) -> None:
-        """Flush and close the stream (idempotent; a run that failed keeps what was
-        sent)."""
+        """Flush and close the stream, then give the file its footer (idempotent; a run
+        that failed keeps what was sent)."""
         rec, self._rec = self._rec, None
         if rec is not None:
             rec.flush()
+            recording_id = rec.get_recording_id()
             rec.disconnect()
+            if not self.INDEX_WHILE_STREAMING:
+                self._add_footer(recording_id)
+
+    def _add_footer(self, recording_id: str) -> None:
+        """Rewrite the streamed file (no footer) with its footer, the index of its
+        chunks that random access in rerun needs (``RrdReader(path).store()``, the
+        viewer's lazy loading): the same chunks, recording id and blueprint, copied
+        :attr:`CHUNKS_IN_FLIGHT` at a time, so that the copy holds a few chunks and the
+        index exists only now. Where that fails the file stays as streamed (a valid
+        recording, which rerun reads sequentially) and a warning says why."""
+        import rerun as rr
+        from rerun.chunk import RrdReader
+
+        tmp = self.path.with_name(f".{self.path.name}.indexing")
+        out = None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "the file has no footer": what this adds
+                reader = RrdReader(self.path)
+                out = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id,
+                                         send_properties=False)  # copied with the chunks
+                out.save(str(tmp))
+                for k, chunk in enumerate(reader.stream(), 1):
+                    rr.send_chunks(chunk, recording=out)
+                    if k % self.CHUNKS_IN_FLIGHT == 0:
+                        out.flush()  # the copy goes no faster than the file is written
+                if self._blueprint is not None:
+                    out.send_blueprint(self._blueprint, make_active=False, make_default=True)
+                out.flush()
+                out.disconnect()  # the footer
+                out = reader = None
+            os.replace(tmp, self.path)
+        except Exception as exc:  # noqa: BLE001 - the streamed file is kept
+            if out is not None:
+                with contextlib.suppress(Exception):
+                    out.disconnect()
+            tmp.unlink(missing_ok=True)
+            warnings.warn(f"{self.path}: kept as streamed, without its footer (index): {exc}",
+                          RuntimeWarning, stacklevel=3)
+
+
+@contextlib.contextmanager
+def _without_footer_warning():
+    """Around opening a file sink without a footer: rerun warns on stderr (from its
+    native side, once per sink) that such a file reads slowly, which the recorder's
+    close() makes moot; that line is dropped, anything else written meanwhile passed on."""
+    import sys
+
+    with contextlib.suppress(Exception):
+        sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            held.seek(0)
+            rest = [line for line in held.read().splitlines(keepends=True)
+                    if b"write_footer=false" not in line]
+            if rest:
+                os.write(2, b"".join(rest))
 
 
 def _plan_frame(lo: np.ndarray | None, hi: np.ndarray | None, planned: np.ndarray | None):

@@ -3,11 +3,13 @@
 The time series streams to ``timeseries.csv`` and a spill file as it is sampled
 (:class:`auv_mj.run.telemetry.SeriesStore`), the guidance log likewise
 (:class:`auv_mj.control.guidance.analysis.RowStore`), the recorder sends its samples to
-the ``.rrd`` a block at a time, the metrics read the series back in bounded chunks
+the ``.rrd`` a block at a time (without the footer's index of chunks, which rerun's
+file sink would hold in memory for the whole run, and adds it when it closes), the
+metrics read the series back in bounded chunks
 (:class:`auv_mj.run.metrics.SeriesMetrics`) and the report is drawn from a decimated
 series (:class:`auv_mj.report.Decimator`). The first test holds the whole CLI path to
 that: the peak RSS of a run ten times longer is the same. The others hold the pieces to
-the arrays they replace: the same CSV bytes, the same metrics.
+the arrays they replace: the same CSV bytes, the same metrics, the same recording.
 """
 
 from __future__ import annotations
@@ -77,23 +79,28 @@ def _peak_rss_mb(scenario: Path, duration: float, out: Path) -> tuple[float, dic
 # CI run (the other runs: -3 MB); the bounded row store is held deterministically below
 def test_a_run_ten_times_longer_peaks_at_the_same_memory(tmp_path):
     """The bundled guided survey, logged at 1 kHz so that a short run has many rows,
-    with rerun and the report (everything `auv-mj run` does): 300 samples against 3000.
-    Holding the rows in memory costs about 7 kB each in peak RSS (20 MB here; measured
-    on the tree before the stores); streamed, the peaks differ by allocator noise."""
+    with the report: 300 samples against 3000. Holding the rows in memory costs about
+    7 kB each in peak RSS (20 MB here; measured on the tree before the stores);
+    streamed, the peaks differ by allocator noise. Without the rerun recording: its
+    file gets its footer when it closes, an index of about 1-2 kB per chunk sent that
+    lives for that copy only, so its peak grows with the chunks by design (10.8 MB for
+    the 5712 more chunks here, at the test's 64-sample blocks; docs/outputs.md "Long
+    runs"); the recorder's memory during the run is
+    test_the_recorders_memory_does_not_grow_with_the_chunks_it_sends."""
     scenario = tmp_path / "survey_1khz.toml"
     scenario.write_text((paths.scenarios_dir() / "survey_still.toml").read_text()
-                        + "\n[output]\nlog_rate_hz = 1000.0\n")
+                        + "\n[output]\nlog_rate_hz = 1000.0\nrerun = false\n")
     short, s_short = _peak_rss_mb(scenario, 0.3, tmp_path / "short")
     long, s_long = _peak_rss_mb(scenario, 3.0, tmp_path / "long")
     assert (s_short["samples"], s_long["samples"]) == (301, 3001)
-    assert {"recording.rrd", "report.png", "timeseries.csv"} <= set(s_long["files"])
+    assert {"report.png", "timeseries.csv"} <= set(s_long["files"])
     rows = len((tmp_path / "long" / "timeseries.csv").read_text().splitlines()) - 1
     assert rows == 3001
     print(f"\npeak RSS: {short:.1f} MB for 301 samples, {long:.1f} MB for 3001")
     assert long - short < 5.0, f"peak RSS grew by {long - short:.1f} MB with 2700 more rows"
 
 
-def _smoke(duration: float, **patch):
+def _smoke(duration: float, rerun: bool = False, **patch):
     import copy
 
     from auv_mj.base.params import read_toml
@@ -103,7 +110,7 @@ def _smoke(duration: float, **patch):
     data = copy.deepcopy(read_toml(path, ValueError, "scenario"))
     for section, values in patch.items():
         data.setdefault(section, {}).update(values)
-    return scenario_from_dict(data, path, duration=duration, rerun=False, report=False)
+    return scenario_from_dict(data, path, duration=duration, rerun=rerun, report=False)
 
 
 def test_the_time_series_is_on_disk_while_the_run_goes(tmp_path, monkeypatch):
@@ -203,6 +210,210 @@ def test_a_failed_runs_csv_keeps_every_row_sampled(tmp_path):
     assert len((tmp_path / "ts.csv").read_text().splitlines()) == 1
     store.close()  # what the runner does when the run raises
     assert len((tmp_path / "ts.csv").read_text().splitlines()) == 11
+
+
+# --------------------------------------------------------------------------------------
+# The recording
+# --------------------------------------------------------------------------------------
+def _contents(path: Path) -> dict[str, list]:
+    """What a recording holds, through its footer (``store()`` reads the index): per
+    entity, its rows as (time in ns, or -1 for a static row; repr of the values) in
+    order, without the row ids and the recording's start time (which differ from run
+    to run)."""
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    rows: dict[str, list] = {}
+    for chunk in RrdReader(path).store().stream():
+        record = chunk.to_record_batch()
+        batch = record.to_pydict()
+        times = (record.column("sim_time").cast(pa.int64()).to_pylist()  # ns
+                 if "sim_time" in batch else [-1] * chunk.num_rows)
+        for i, key in enumerate(times):
+            values = {c: v[i] for c, v in batch.items()
+                      if c not in ("rerun.controls.RowId", "sim_time",
+                                   "RecordingInfo:start_time")}
+            rows.setdefault(chunk.entity_path, []).append((key, repr(sorted(values.items()))))
+    return {e: sorted(r) for e, r in rows.items()}
+
+
+def _saves(monkeypatch) -> list[tuple[str, bool]]:
+    """Every file sink a recording stream opens: (file name, with a footer)."""
+    import rerun as rr
+
+    saves = []
+    save = rr.RecordingStream.save
+
+    def spy(self, path, *args, write_footer=True, **kwargs):
+        saves.append((Path(path).name, write_footer))
+        return save(self, path, *args, write_footer=write_footer, **kwargs)
+
+    monkeypatch.setattr(rr.RecordingStream, "save", spy)
+    return saves
+
+
+def test_the_recording_streams_without_an_index_of_its_chunks_in_memory(tmp_path,
+                                                                         monkeypatch):
+    """rerun's file sink, when it writes a footer, keeps an entry per chunk (1.7 to
+    3.6 kB measured; 136 chunks per block of a guided run) in memory until it closes:
+    the recorder's stream has none, and the footer is added by a copy when the run ends
+    (before: ``[("recording.rrd", True)]``, the index growing with the run)."""
+    from auv_mj.recording import RerunRecorder
+    from auv_mj.run.runner import run_scenario
+
+    monkeypatch.setattr(RerunRecorder, "BLOCK", 16)
+    saves = _saves(monkeypatch)
+    result = run_scenario(_smoke(1.0, rerun=True), tmp_path / "run", progress=None)
+    assert result.summary["samples"] == 51
+    assert saves == [("recording.rrd", False), (".recording.rrd.indexing", True)]
+
+
+def test_the_recorder_keeps_at_most_a_few_chunks_in_flight(tmp_path, monkeypatch):
+    """The stream's queue to its writer is bounded: at most 32 chunks (about 2.5 MB of
+    a block of 4096 samples) sent before the recorder waits for them to be written
+    (before: every block at once, 136 chunks and some 10 MB for a guided run, for which
+    the allocator grew by 11.4 MB over two simulated hours, against 3.4 MB)."""
+    import rerun as rr
+
+    from auv_mj.recording import RerunRecorder
+    from auv_mj.run.runner import run_scenario
+
+    monkeypatch.setattr(RerunRecorder, "BLOCK", 16)
+    events = []
+    send, flush = rr.RecordingStream.send_columns, rr.RecordingStream.flush
+
+    def spy_send(self, *args, **kwargs):
+        events.append("s")
+        return send(self, *args, **kwargs)
+
+    def spy_flush(self, *args, **kwargs):
+        events.append("f")
+        return flush(self, *args, **kwargs)
+
+    monkeypatch.setattr(rr.RecordingStream, "send_columns", spy_send)
+    monkeypatch.setattr(rr.RecordingStream, "flush", spy_flush)
+    run_scenario(_smoke(1.0, rerun=True), tmp_path / "run", progress=None)
+    in_flight = [len(run) for run in "".join(events).split("f")]
+    assert events.count("s") > 3 * 32  # 51 samples: 3 blocks of 16, and the last 3
+    assert max(in_flight) <= 32
+
+
+def test_the_recording_loads_back_with_every_sample_as_before(tmp_path, monkeypatch, capfd):
+    """The file has its footer (``store()`` needs it; the viewer's random access too)
+    and every sample: each signal's scalars are the time series' column, to the bit;
+    and it holds what the recorder wrote when the sink indexed as it went (the same
+    entities, rows and values), with no file left beside it and no warning."""
+    import rerun as rr
+
+    from auv_mj.recording import RerunRecorder
+    from auv_mj.run.runner import run_scenario
+
+    monkeypatch.setattr(RerunRecorder, "BLOCK", 16)  # 101 samples: 7 blocks
+    run = run_scenario(_smoke(2.0, rerun=True), tmp_path / "new", progress=None)
+    err = capfd.readouterr().err
+    assert "write_footer" not in err and "footer" not in err.lower(), err
+    new = tmp_path / "new" / "recording.rrd"
+    assert sorted(p.name for p in new.parent.iterdir()) == [
+        "recording.rrd", "scenario.resolved.toml", "summary.json", "timeseries.csv"]
+    assert rr.bindings.check_for_rrd_footer(str(new))
+    got = _contents(new)
+    series = read_csv(tmp_path / "new" / "timeseries.csv")
+    for column, values in series.items():
+        if column == "t_s":
+            continue
+        entity = next(e for e in got if e.startswith("/plots/") and e.endswith("/" + column))
+        ns = np.array([t for t, _ in got[entity]])
+        np.testing.assert_allclose(ns * 1e-9, series["t_s"], rtol=0, atol=1e-9)
+        assert [v for _, v in got[entity]] == [repr([("Scalars:scalars", [x])])
+                                              for x in values.tolist()], entity
+    assert len(got["/world/auv/hull"]) == run.summary["samples"] + 1  # and the mesh
+    assert {"/world", "/world/auv/thrust", "/world/current", "/world/trajectory",
+            "/plots/screw/shaft_rpm"} <= set(got)
+
+    monkeypatch.setattr(RerunRecorder, "INDEX_WHILE_STREAMING", True,  # the old sink
+                        raising=False)
+    run_scenario(_smoke(2.0, rerun=True), tmp_path / "old", progress=None)
+    old = _contents(tmp_path / "old" / "recording.rrd")
+    assert set(old) == set(got) and len(got) > 100
+    for entity in old:
+        assert got[entity] == old[entity], entity
+
+
+def test_a_failed_runs_recording_has_its_footer_and_every_block_sent(tmp_path, monkeypatch):
+    from rerun.chunk import RrdReader
+
+    from auv_mj.recording import RerunRecorder
+    from auv_mj.run.runner import RunError, run_scenario
+
+    monkeypatch.setattr(RerunRecorder, "BLOCK", 8)
+
+    def stop(fraction, t):
+        if t > 1.0:
+            raise RuntimeError("stopped")
+
+    with pytest.raises(RunError) as info:
+        run_scenario(_smoke(3.0, rerun=True), tmp_path / "stopped", progress=stop)
+    failed = info.value.failed_folder
+    assert sorted(p.name for p in failed.iterdir()) == [
+        "error.txt", "recording.rrd", "scenario.resolved.toml", "timeseries.csv"]
+    rows = len(read_csv(failed / "timeseries.csv")["t_s"])
+    store = RrdReader(failed / "recording.rrd").store()  # the footer is there
+    depth = sum(c.num_rows for c in store.stream() if c.entity_path == "/plots/pose/depth_m")
+    assert rows > 16 and depth == rows - rows % 8  # the blocks sent before the failure
+
+
+# A recorder fed synthetic samples of the smoke run, 16 to a block (about 120 chunks
+# each), in a fresh interpreter: RSS after 40 blocks and after 400 (the stream flushed).
+_FEED = """
+import sys
+import numpy as np
+from auv_mj.base import paths
+from auv_mj.recording import RerunRecorder
+from auv_mj.run.loader import load_scenario
+from auv_mj.run.loop import build_simulator, simulate
+
+def rss():
+    with open("/proc/self/status") as fh:
+        return next(int(x.split()[1]) for x in fh if x.startswith("VmRSS:")) / 1024.0
+
+sc = load_scenario(paths.scenarios_dir() / "smoke.toml", duration=0.2, rerun=False,
+                   report=False)
+res = simulate(sc)
+s = res.series()
+names = list(s)
+rows = np.column_stack([s[c] for c in names])
+sim = build_simulator(sc)
+RerunRecorder.BLOCK = 16
+rec = RerunRecorder("feed", sys.argv[1])
+rec.start(res.groups)
+marks = {}
+for k in range(16 * 400):
+    row = rows[k % len(rows)].copy()
+    row[0] = 0.02 * k
+    rec.capture(sim, row, names)
+    if (k + 1) % (16 * 40) == 0 and (k + 1) // 16 in (40, 400):
+        (rec.flush if hasattr(rec, "flush") else rec._rec.flush)()
+        marks[(k + 1) // 16] = rss()
+print("RSS", marks[40], marks[400], getattr(rec, "chunks_sent", -1))
+rec.close()
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc (Linux)")
+@pytest.mark.slow  # process RSS, allocator noise of a few MB
+def test_the_recorders_memory_does_not_grow_with_the_chunks_it_sends(tmp_path):
+    """360 blocks of about 120 chunks after the first 40: with the sink's index in
+    memory RSS rose by about 1 kB a chunk (some 40 MB here); without it, by noise."""
+    r = subprocess.run([sys.executable, "-c", _FEED, str(tmp_path / "feed.rrd")],
+                       check=False, capture_output=True, text=True, cwd=ROOT, timeout=900,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    line = [x for x in r.stdout.splitlines() if x.startswith("RSS")]
+    assert r.returncode == 0 and line, r.stderr[-2000:]
+    _, early, late, chunks = line[0].split()
+    grown = float(late) - float(early)
+    print(f"\nRSS {early} MB after 40 blocks, {late} MB after 400 (chunks sent: {chunks})")
+    assert int(chunks) == -1 or int(chunks) > 40_000  # -1: a recorder that does not count
+    assert grown < 8.0, f"RSS grew by {grown:.1f} MB over 360 blocks"
 
 
 # --------------------------------------------------------------------------------------
