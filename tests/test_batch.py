@@ -3,6 +3,8 @@ the registered ids): the same results as one at a time, in order."""
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -39,15 +41,18 @@ def test_a_failing_run_is_returned_in_its_place_when_asked(batch):
         batch.simulate([bad])
 
 
-def test_batch_environment_matches_environments_stepped_alone():
+@pytest.mark.parametrize("backend, mode", [("threads", "high"), ("threads", "low"),
+                                           ("processes", "high")])
+def test_batch_environment_matches_environments_stepped_alone(backend, mode):
     from auv_mj import envs
     from auv_mj.envs.batch import BatchEnvironment
 
     n, steps = 3, 4
-    kw = {"action_mode": "high"}
+    kw = {"action_mode": mode}
     rng = np.random.default_rng(3)
     with BatchEnvironment("hold_attitude", n, seeds=[5, 6, 7], task_kwargs=kw,
-                          workers=2) as batch:
+                          workers=2, backend=backend) as batch:
+        assert batch.backend == backend
         spec, _ = batch.specs()
         actions = rng.uniform(-0.5, 0.5, (steps, n, spec.shape[0]))
         first = batch.reset()
@@ -65,6 +70,64 @@ def test_batch_environment_matches_environments_stepped_alone():
             assert last[i].reward == ts.reward
         finally:
             env.close()
+
+
+def test_threads_are_the_default_where_the_physics_runs_compiled():
+    from auv_mj.envs.batch import default_backend
+    from auv_mj.plant import native
+
+    if native.unavailable_reason() is not None:
+        pytest.skip(f"no compiled library here: {native.unavailable_reason()}")
+    assert default_backend({"action_mode": "high"}) == "threads"
+    assert default_backend({"compiled": False}) == "processes"  # holds the GIL
+
+
+def test_an_environments_compiled_substeps_release_the_gil():
+    """While one thread is inside the compiled substeps of a long control step, another
+    thread keeps running Python: its longest pause is far shorter than the call. With
+    the GIL held (ctypes.PyDLL) the other thread would stall for the whole call."""
+    import threading
+    import time
+
+    from auv_mj import envs
+    from auv_mj.plant import native
+
+    if native.unavailable_reason() is not None:
+        pytest.skip(f"no compiled library here: {native.unavailable_reason()}")
+    # one agent step of 2 s: 2000 compiled substeps of the fast model, 40-100 ms
+    env = envs.load("hold_attitude", task_kwargs={"action_mode": "high", "fidelity": "fast",
+                                                  "compiled": True},
+                    environment_kwargs={"control_timestep": 2.0})
+    try:
+        env.reset()
+        env.step(np.zeros(env.action_spec().shape))  # binds and warms the library
+        inside = []
+
+        def step():
+            t0 = time.perf_counter()
+            env.step(np.zeros(env.action_spec().shape))
+            inside.append(time.perf_counter() - t0)
+
+        worker = threading.Thread(target=step)
+        gaps, last = [], time.perf_counter()
+        old = sys.getswitchinterval()
+        sys.setswitchinterval(1e-4)  # the holder is asked to hand over every 0.1 ms
+        try:
+            worker.start()
+            while worker.is_alive():
+                now = time.perf_counter()
+                gaps.append(now - last)
+                last = now
+        finally:
+            sys.setswitchinterval(old)
+        worker.join()
+    finally:
+        env.close()
+    # A thread holding the GIL inside a foreign call never hands it over: the loop here
+    # would pause for the whole call. Released, its pauses are the scheduler's
+    # (a few ms even on a loaded 2-core machine), far under half the call.
+    assert inside[0] > 0.02
+    assert max(gaps) < 0.5 * inside[0], (max(gaps), inside[0])
 
 
 def test_gymnasium_async_vectorization_of_a_registered_id():
@@ -89,3 +152,39 @@ def test_gymnasium_async_vectorization_of_a_registered_id():
         finally:
             single.close()
     assert not np.array_equal(first[0], first[1])  # differently seeded
+
+
+@pytest.mark.parametrize("mode", ["high", "low"])
+def test_gymnasium_vector_entry_point_is_the_sync_vectorization_to_the_bit(mode):
+    """make_vec's default for the ids (the threaded AuvVectorEnv) against Gymnasium's
+    own SyncVectorEnv of the same id: observations, rewards, flags and infos equal to
+    the bit, through an episode's end and the next-step autoreset (time limit 0.3 s:
+    the 6th agent step truncates, the 7th resets)."""
+    gymnasium = pytest.importorskip("gymnasium")
+    from auv_mj.envs.gym_env import AuvVectorEnv
+
+    kw = {"action_mode": mode, "time_limit": 0.3}
+    ours = gymnasium.make_vec("auv_mj/HoldAttitude-v0", num_envs=3, workers=2, **kw)
+    sync = gymnasium.make_vec("auv_mj/HoldAttitude-v0", num_envs=3,
+                              vectorization_mode="sync", **kw)
+    try:
+        assert isinstance(ours.unwrapped, AuvVectorEnv)
+        assert ours.observation_space == sync.observation_space
+        assert ours.action_space == sync.action_space
+        a, _ = ours.reset(seed=21)
+        b, _ = sync.reset(seed=21)
+        assert np.array_equal(a, b) and not np.array_equal(a[0], a[1])
+        rng = np.random.default_rng(4)
+        truncs = []
+        for _ in range(9):
+            act = rng.uniform(-0.5, 0.5, ours.action_space.shape).astype(np.float32)
+            got, want = ours.step(act), sync.step(act)
+            for x, y in zip(got[:4], want[:4]):
+                assert np.array_equal(x, y)
+            assert np.array_equal(got[4]["time"], want[4]["time"])
+            assert list(got[4]["fault"]) == list(want[4]["fault"])
+            truncs.append(bool(got[3].any()))
+        assert truncs[5] and not truncs[6]  # the episode ended, then reset
+    finally:
+        ours.close()
+        sync.close()

@@ -1,10 +1,19 @@
-"""A batch of the dm_control tasks, stepped in worker processes.
+"""A batch of the dm_control tasks, stepped on every core.
 
-An environment step holds the GIL throughout (its Python: the action's check, the
-observation, the reward; and its compiled command and substeps, called with the GIL
-held): a batch spreads its environments over worker processes (one per core by
-default), each stepping its share in turn. For Gymnasium, the
-registered ids work with Gymnasium's own vectorization::
+Two backends:
+
+* ``"threads"``: the environments live in this process and a thread pool steps them,
+  one share per thread. An agent step's Python (the action's check, the observation,
+  the reward; 55-80 us) holds the GIL, its compiled command and substeps (the
+  milliseconds of physics: ``auv_ramp_run``, or MuJoCo's ``mj_step`` for low-level
+  actions) release it, so the threads' physics runs in parallel with no pickling and
+  no process round trip. Chosen by default when the compiled path runs.
+* ``"processes"``: worker processes, each stepping its share in turn, the observations
+  coming back pickled through a pipe. For the Python reference
+  (``task_kwargs={"compiled": False}``, or no compiler), which holds the GIL
+  throughout.
+
+For Gymnasium, the registered ids work with Gymnasium's own vectorization::
 
     import gymnasium, auv_mj.envs.gym_env  # noqa: F401
     vec = gymnasium.make_vec("auv_mj/HoldAttitude-v0", num_envs=4,
@@ -15,18 +24,35 @@ registered ids work with Gymnasium's own vectorization::
 ...     steps = batch.reset()                  # one dm_env.TimeStep per environment
 ...     steps = batch.step(actions)            # actions: (4, action_dim)
 
-An environment whose episode ended is reset on its next step (dm_control's rule), in
-its worker.
+An environment whose episode ended is reset on its next step (dm_control's rule). The
+environments' results are those of each stepped alone, to the bit, whatever the
+backend and the number of workers (``tests/test_batch.py``).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 from collections.abc import Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["BatchEnvironment"]
+__all__ = ["BACKENDS", "BatchEnvironment", "default_backend"]
+
+BACKENDS = ("threads", "processes")
+
+
+def default_backend(task_kwargs: dict | None = None) -> str:
+    """``"threads"`` when the environments' physics runs compiled with the GIL released
+    (the compiled library loads, its C hook dispatcher is the one in use, and
+    ``task_kwargs`` does not ask for the Python reference); else ``"processes"``."""
+    from auv_mj.plant import hooks, native
+
+    if (task_kwargs or {}).get("compiled") is False or native.disabled():
+        return "processes"
+    if hooks.dispatcher_wanted() == "python" or native.unavailable_reason() is not None:
+        return "processes"
+    return "threads"
 
 
 def _worker(conn, task_name: str, kwargs_list: list[dict], environment_kwargs) -> None:
@@ -62,12 +88,14 @@ class BatchEnvironment:
         seeds: one task seed per environment (``task_kwargs['random']``); 0..n-1 if None.
         task_kwargs: the other task arguments, shared (``action_mode``, ...).
         environment_kwargs: as :func:`auv_mj.envs.load`.
-        workers: worker processes (default: the cores, at most ``n``).
+        workers: threads or worker processes (default: the cores, at most ``n``).
+        backend: ``"threads"``, ``"processes"`` or None (:func:`default_backend`).
     """
 
     def __init__(self, task_name: str, n: int, *, seeds: Iterable[int] | None = None,
                  task_kwargs: dict | None = None, environment_kwargs: dict | None = None,
-                 workers: int | None = None):
+                 workers: int | None = None, backend: str | None = None):
+        from auv_mj import envs
         from auv_mj.run.batch import default_workers
 
         if n < 1:
@@ -81,8 +109,22 @@ class BatchEnvironment:
         # environments per worker, as even as it goes
         bounds = np.linspace(0, n, self.workers + 1).round().astype(int)
         self._slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
-        ctx = mp.get_context("spawn")
+        self.backend = default_backend(task_kwargs) if backend is None else backend
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend = {backend!r}: expected one of {', '.join(BACKENDS)}")
         self._conns, self._procs = [], []
+        self._envs, self._pool = [], None
+        if self.backend == "threads":
+            try:
+                self._envs = [envs.load(task_name, task_kwargs=k,
+                                        environment_kwargs=environment_kwargs)
+                              for k in kwargs]
+            except BaseException:
+                self.close()
+                raise
+            self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="auv_mj-env")
+            return
+        ctx = mp.get_context("spawn")
         for sl in self._slices:
             parent, child = ctx.Pipe()
             proc = ctx.Process(target=_worker, daemon=True,
@@ -93,6 +135,17 @@ class BatchEnvironment:
             self._procs.append(proc)
 
     def _all(self, cmd: str, payloads: Sequence | None = None) -> list:
+        if self._pool is not None:
+            def share(i: int) -> list:
+                batch = self._envs[self._slices[i]]
+                if cmd == "reset":
+                    return [e.reset() for e in batch]
+                return [e.step(a) for e, a in zip(batch, payloads[i])]
+
+            out = []
+            for part in self._pool.map(share, range(len(self._slices))):
+                out.extend(part)
+            return out
         for i, conn in enumerate(self._conns):
             conn.send((cmd, None if payloads is None else payloads[i]))
         out = []
@@ -102,6 +155,8 @@ class BatchEnvironment:
 
     def specs(self):
         """(action spec, observation spec) of one environment (all are alike)."""
+        if self._envs:
+            return self._envs[0].action_spec(), self._envs[0].observation_spec()
         self._conns[0].send(("specs", None))
         return self._conns[0].recv()
 
@@ -117,7 +172,13 @@ class BatchEnvironment:
         return self._all("step", [actions[sl] for sl in self._slices])
 
     def close(self) -> None:
-        """Stop the workers (their environments are closed there)."""
+        """Stop the workers and close the environments."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+        for e in self._envs:
+            e.close()
+        self._envs = []
         for conn in self._conns:
             try:
                 conn.send(("close", None))

@@ -16,6 +16,13 @@ Importing this module registers them, and ``pyproject.toml`` declares
 (Gymnasium 1.x no longer loads entry-point plugins by itself; the ``module:id`` form
 is its own way to import the registering module.)
 
+Vectorized: ``gymnasium.make_vec(id, num_envs=8)`` gives :class:`AuvVectorEnv` (the
+ids' ``vector_entry_point``): the environments in this process, stepped on a thread
+pool whose threads run the compiled physics with the GIL released, with Gymnasium's
+default next-step autoreset; the same results, to the bit, as
+``vectorization_mode="sync"`` (``tests/test_batch.py``). ``vectorization_mode="async"``
+(worker processes) works too.
+
 Spaces. The action space is the task's normalised ``Box(-1, 1)`` (float32; the action
 is converted to float64 for the physics). The observation space is a ``Box`` of the
 task's observations flattened in their ``OrderedDict`` order (float64; the order and
@@ -32,15 +39,18 @@ without a seed continues the current sequence.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
 from auv_mj import envs
 
-__all__ = ["GYM_IDS", "AuvGymEnv", "register_envs"]
+__all__ = ["GYM_IDS", "AuvGymEnv", "AuvVectorEnv", "register_envs"]
 
 GYM_IDS = {
     "auv_mj/HoldAttitude-v0": "hold_attitude",
@@ -165,6 +175,120 @@ class AuvGymEnv(gymnasium.Env):
         self._env.close()
 
 
+class AuvVectorEnv(VectorEnv):
+    """``num_envs`` :class:`AuvGymEnv` environments of one task, stepped on threads.
+
+    Each thread steps its share of the environments in turn; an environment's physics
+    (the compiled substeps, or MuJoCo's ``mj_step`` for low-level actions) releases the
+    GIL, so the shares' physics runs on every core at once, while the little Python of
+    an agent step (the action's check, the observation, the reward, ``info``) takes
+    turns. Autoreset is Gymnasium's ``NEXT_STEP``: the step after an episode ends resets
+    that environment (reward 0, not terminated). ``reset(seed=s)`` seeds environment
+    ``i`` with ``s + i``, as Gymnasium's own vector environments do.
+
+    Args:
+        num_envs: number of environments.
+        task_name, **kwargs: as :class:`AuvGymEnv` (each environment gets the same).
+        workers: threads (default: the cores, at most ``num_envs``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, task_name: str = "hold_attitude", *,
+                 workers: int | None = None, **kwargs: Any):
+        from auv_mj.run.batch import default_workers
+
+        if num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r}: expected at least 1")
+        self.num_envs = num_envs
+        self.envs: list[AuvGymEnv] = []
+        self._pool = None
+        try:
+            self.envs = [AuvGymEnv(task_name, **kwargs) for _ in range(num_envs)]
+        except BaseException:
+            self.close()
+            raise
+        first = self.envs[0]
+        self.render_mode = first.render_mode
+        self.metadata = dict(self.metadata, render_fps=first.metadata["render_fps"])
+        self.single_action_space = first.action_space
+        self.single_observation_space = first.observation_space
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        workers = min(num_envs, workers or default_workers())
+        bounds = np.linspace(0, num_envs, workers + 1).round().astype(int)
+        self._shares = [range(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="auv_mj-gym")
+        self._autoreset = np.zeros(num_envs, dtype=bool)
+        self._obs = np.zeros(self.observation_space.shape, dtype=np.float64)
+
+    def _map(self, fn) -> list:
+        """``fn(i)`` for every environment, each thread its share in order; in order."""
+        parts = self._pool.map(lambda share: [fn(i) for i in share], self._shares)
+        return [r for part in parts for r in part]
+
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None):
+        """Reset every environment (``options['reset_mask']``: only those marked)."""
+        super().reset(seed=seed)
+        n = self.num_envs
+        seeds = ([None] * n if seed is None else
+                 [seed + i for i in range(n)] if isinstance(seed, int) else list(seed))
+        if len(seeds) != n:
+            raise ValueError(f"{len(seeds)} seeds for num_envs = {n}")
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)), dtype=bool)
+        if mask.shape != (n,):
+            raise ValueError(f"options['reset_mask'] has shape {mask.shape}: expected ({n},)")
+        results = self._map(lambda i: self.envs[i].reset(seed=seeds[i], options=options)
+                            if mask[i] else None)
+        infos: dict[str, Any] = {}
+        for i, r in enumerate(results):
+            if r is not None:
+                self._obs[i] = r[0]
+                infos = self._add_info(infos, r[1], i)
+        self._autoreset[mask] = False
+        return self._obs.copy(), infos
+
+    def step(self, actions):
+        """One agent step of every environment: batched (observations, rewards,
+        terminations, truncations, infos)."""
+        actions = np.asarray(actions)
+        if actions.shape != self.action_space.shape:
+            raise ValueError(f"actions of shape {actions.shape}: expected"
+                             f" {self.action_space.shape}")
+
+        def one(i: int):
+            if self._autoreset[i]:
+                obs, info = self.envs[i].reset()
+                return obs, 0.0, False, False, info
+            return self.envs[i].step(actions[i])
+
+        results = self._map(one)
+        rewards = np.zeros(self.num_envs, dtype=np.float64)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        infos: dict[str, Any] = {}
+        for i, (obs, reward, term, trunc, info) in enumerate(results):
+            self._obs[i], rewards[i], terminated[i], truncated[i] = obs, reward, term, trunc
+            infos = self._add_info(infos, info, i)
+        self._autoreset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def render(self):
+        """Each environment's frame (``"rgb_array"`` mode), as a tuple."""
+        return tuple(env.render() for env in self.envs)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Stop the threads and close every environment."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+        for env in self.envs:
+            env.close()
+        self.envs = []
+
+
 def register_envs() -> None:
     """Register :data:`GYM_IDS` with Gymnasium (the ``gymnasium.envs`` entry point)."""
     for gym_id, task in GYM_IDS.items():
@@ -172,6 +296,7 @@ def register_envs() -> None:
             gymnasium.register(
                 id=gym_id,
                 entry_point="auv_mj.envs.gym_env:AuvGymEnv",
+                vector_entry_point="auv_mj.envs.gym_env:AuvVectorEnv",
                 kwargs={"task_name": task},
                 nondeterministic=False,
             )

@@ -70,6 +70,7 @@ __all__ = [
     "installed",
     "untracked_calls",
     "raise_pending",
+    "dispatcher_wanted",
 ]
 
 Hook = Callable[[mujoco.MjModel, mujoco.MjData], None]
@@ -131,7 +132,7 @@ class _NativeHook(ctypes.Structure):
 # --------------------------------------------------------------------------------------
 # Choosing and installing the dispatcher
 # --------------------------------------------------------------------------------------
-def _wanted() -> str:
+def dispatcher_wanted() -> str:
     """"auto", "native" or "python": :func:`_set_dispatcher`'s choice, else
     ``AUV_MJ_HOOKS_DISPATCH``, else "python" under ``AUV_MJ_NO_NATIVE``, else "auto"."""
     choice = _forced or os.environ.get(ENV_DISPATCH, "").strip().lower() or "auto"
@@ -148,7 +149,7 @@ def _choose() -> ctypes.CDLL | None:
     Raises:
         NativeUnavailable: "native" was asked for and the library cannot be built.
     """
-    wanted = _wanted()
+    wanted = dispatcher_wanted()
     if wanted == "python":
         return None
     try:

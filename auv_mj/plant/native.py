@@ -317,6 +317,12 @@ def _load(path: Path, mjlib: Path) -> ctypes.CDLL:
     lib.auv_hydro.restype = None
     lib.auv_hydro_bound.argtypes = [ctypes.c_void_p] * 2
     lib.auv_hydro_bound.restype = None
+    # The same loaded file through ctypes.CDLL, whose calls release the GIL: for the
+    # calls that step the physics for milliseconds (loop.c auv_loop_run, ramp.c
+    # auv_ramp_run), so that threads stepping other models run meanwhile. What they
+    # call back into is C (dispatch.c under its lock) or, through the ctypes fallback,
+    # Python, which retakes the GIL itself.
+    lib.nogil = ctypes.CDLL(str(path))
     # dispatch.c (used by auv_mj.plant.hooks)
     p = ctypes.c_void_p
     for name, argtypes, restype in (

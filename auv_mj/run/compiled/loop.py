@@ -99,8 +99,8 @@ def _library() -> ctypes.CDLL:
         lib.auv_loop_state.restype = ctypes.POINTER(LoopState)
         lib.auv_loop_state.argtypes = [p]
         lib.auv_loop_control.argtypes = [p, p, p]
-        lib.auv_loop_run.restype = ctypes.c_long
-        lib.auv_loop_run.argtypes = [p, p, p, ctypes.c_long, ctypes.c_long]
+        lib.nogil.auv_loop_run.restype = ctypes.c_long
+        lib.nogil.auv_loop_run.argtypes = [p, p, p, ctypes.c_long, ctypes.c_long]
         lib.auv_loop_fault.argtypes = [p]
         lib.auv_loop_fault.restype = _i
         sizes = (ctypes.c_long * 2)()
@@ -281,7 +281,7 @@ class CompiledLoop:
         """Physics steps ``k`` .. ``stop - 1``, with the control periods between (not
         the one before step ``k``); the step index reached (earlier than ``stop`` when
         MuJoCo flagged the state unstable)."""
-        reached = self._lib.auv_loop_run(self._ptr, self._m, self._d, k, stop)
+        reached = self._lib.nogil.auv_loop_run(self._ptr, self._m, self._d, k, stop)
         hooks.raise_pending()
         self._check_fault()
         return int(reached)

@@ -51,8 +51,8 @@ def _library() -> ctypes.CDLL:
     lib = native.library()
     if not getattr(lib, "_auv_ramp_bound", False):
         p = ctypes.c_void_p
-        lib.auv_ramp_run.restype = ctypes.c_long
-        lib.auv_ramp_run.argtypes = [p, p, p, p, ctypes.c_long]
+        lib.nogil.auv_ramp_run.restype = ctypes.c_long
+        lib.nogil.auv_ramp_run.argtypes = [p, p, p, p, ctypes.c_long]
         lib.auv_ramp_size.restype = ctypes.c_long
         if lib.auv_ramp_size() != ctypes.sizeof(RampStruct):
             raise native.NativeUnavailable(
@@ -191,7 +191,8 @@ class CompiledRamp:
         """``n`` substeps; the number taken (fewer when MuJoCo flagged the state
         unstable)."""
         sim = self.sim
-        taken = self._lib.auv_ramp_run(self.servo._ptr, sim.model._address,
+        # GIL released: other threads' environments step meanwhile (envs.batch)
+        taken = self._lib.nogil.auv_ramp_run(self.servo._ptr, sim.model._address,
                                        sim.data._address, self._ref, int(n))
         hooks.raise_pending()
         return int(taken)
