@@ -188,3 +188,46 @@ def test_gymnasium_vector_entry_point_is_the_sync_vectorization_to_the_bit(mode)
     finally:
         ours.close()
         sync.close()
+
+
+def test_a_lost_environment_worker_is_one_clear_error_and_the_batch_refuses_after():
+    import os
+    import signal
+
+    from auv_mj.envs.batch import BatchEnvironment, WorkerLost
+
+    with BatchEnvironment("hold_attitude", 2, task_kwargs={"action_mode": "high"},
+                          workers=2, backend="processes") as batch:
+        spec, _ = batch.specs()
+        batch.reset()
+        procs = list(batch._procs)
+        os.kill(batch._procs[1].pid, signal.SIGKILL)
+        batch._procs[1].join(timeout=10)
+        with pytest.raises(WorkerLost, match=r"worker 1 \(pid \d+\) ended, exit code -9:"
+                                             r" environments 1\.\.1 of 2 are lost"):
+            batch.step(np.zeros((2, spec.shape[0])))
+        with pytest.raises(WorkerLost, match="make a new BatchEnvironment"):
+            batch.reset()
+    assert not any(p.is_alive() for p in procs)  # the other worker stopped at close
+
+
+def test_an_environments_error_in_a_worker_is_raised_here_and_the_batch_goes_on():
+    from auv_mj.envs.batch import BatchEnvironment
+
+    with BatchEnvironment("hold_attitude", 2, task_kwargs={"action_mode": "high"},
+                          workers=2, backend="processes") as batch:
+        spec, _ = batch.specs()
+        batch.reset()
+        with pytest.raises(ValueError):  # dm_control's check of the action's shape
+            batch.step(np.zeros((2, spec.shape[0] + 1)))
+        steps = batch.step(np.zeros((2, spec.shape[0])))  # both workers still serve
+        assert len(steps) == 2
+
+
+@pytest.mark.parametrize("backend", ["threads", "processes"])
+def test_a_misspelt_task_argument_fails_the_batch_at_once(backend):
+    from auv_mj.envs.batch import BatchEnvironment
+
+    with pytest.raises(TypeError, match="action_mod"):
+        BatchEnvironment("hold_attitude", 2, task_kwargs={"action_mod": "high"},
+                         workers=2, backend=backend)

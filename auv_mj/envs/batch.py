@@ -37,7 +37,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["BACKENDS", "BatchEnvironment", "default_backend"]
+__all__ = ["BACKENDS", "BatchEnvironment", "WorkerLost", "default_backend"]
 
 BACKENDS = ("threads", "processes")
 
@@ -55,28 +55,53 @@ def default_backend(task_kwargs: dict | None = None) -> str:
     return "threads"
 
 
+class WorkerLost(RuntimeError):
+    """A worker process of a :class:`BatchEnvironment` ended (killed, crashed): its
+    environments are gone, and the batch refuses every later call."""
+
+
 def _worker(conn, task_name: str, kwargs_list: list[dict], environment_kwargs) -> None:
     from auv_mj import envs
 
-    batch = [envs.load(task_name, task_kwargs=k, environment_kwargs=environment_kwargs)
-             for k in kwargs_list]
+    try:
+        batch = [envs.load(task_name, task_kwargs=k, environment_kwargs=environment_kwargs)
+                 for k in kwargs_list]
+    except Exception as exc:  # reported to the caller, which raises it
+        _reply(conn, ("error", exc))
+        conn.close()
+        return
+    _reply(conn, ("ok", None))
     try:
         while True:
             cmd, payload = conn.recv()
-            if cmd == "reset":
-                conn.send([e.reset() for e in batch])
-            elif cmd == "step":
-                conn.send([e.step(a) for e, a in zip(batch, payload)])
-            elif cmd == "specs":
-                conn.send((batch[0].action_spec(), batch[0].observation_spec()))
-            else:  # "close"
+            if cmd == "close":
                 break
+            try:
+                if cmd == "reset":
+                    reply = ("ok", [e.reset() for e in batch])
+                elif cmd == "step":
+                    reply = ("ok", [e.step(a) for e, a in zip(batch, payload)])
+                else:  # "specs"
+                    reply = ("ok", (batch[0].action_spec(), batch[0].observation_spec()))
+            except Exception as exc:  # the environment's error, raised in the caller
+                reply = ("error", exc)
+            _reply(conn, reply)
     except (EOFError, KeyboardInterrupt):
         pass
     finally:
         for e in batch:
             e.close()
         conn.close()
+
+
+def _reply(conn, reply: tuple) -> None:
+    try:
+        conn.send(reply)
+    except Exception as exc:  # an exception that does not pickle: its text instead
+        if reply[0] != "error":
+            raise
+        conn.send(("error", RuntimeError(f"{type(reply[1]).__name__}: {reply[1]}"
+                                         f" (in an environment worker; {exc})")))
 
 
 class BatchEnvironment:
@@ -114,6 +139,7 @@ class BatchEnvironment:
             raise ValueError(f"backend = {backend!r}: expected one of {', '.join(BACKENDS)}")
         self._conns, self._procs = [], []
         self._envs, self._pool = [], None
+        self._lost: str | None = None
         if self.backend == "threads":
             try:
                 self._envs = [envs.load(task_name, task_kwargs=k,
@@ -133,6 +159,12 @@ class BatchEnvironment:
             child.close()
             self._conns.append(parent)
             self._procs.append(proc)
+        try:
+            for i in range(len(self._conns)):
+                self._recv(i)  # each worker's environments built, or its error
+        except BaseException:
+            self.close()
+            raise
 
     def _all(self, cmd: str, payloads: Sequence | None = None) -> list:
         if self._pool is not None:
@@ -146,19 +178,53 @@ class BatchEnvironment:
             for part in self._pool.map(share, range(len(self._slices))):
                 out.extend(part)
             return out
-        for i, conn in enumerate(self._conns):
-            conn.send((cmd, None if payloads is None else payloads[i]))
-        out = []
-        for conn in self._conns:
-            out.extend(conn.recv())
+        for i in range(len(self._conns)):
+            self._send(i, (cmd, None if payloads is None else payloads[i]))
+        out, error = [], None
+        for i in range(len(self._conns)):
+            try:
+                out.extend(self._recv(i))
+            except WorkerLost:
+                raise
+            except Exception as exc:  # the others' replies are read first, in step
+                error = error or exc
+        if error is not None:
+            raise error
         return out
+
+    def _send(self, i: int, message: tuple) -> None:
+        if self._lost:
+            raise WorkerLost(self._lost)
+        try:
+            self._conns[i].send(message)
+        except (ConnectionError, EOFError, OSError):
+            self._worker_lost(i)
+
+    def _recv(self, i: int):
+        if self._lost:
+            raise WorkerLost(self._lost)
+        try:
+            status, value = self._conns[i].recv()
+        except (ConnectionError, EOFError, OSError):
+            self._worker_lost(i)
+        if status == "error":
+            raise value
+        return value
+
+    def _worker_lost(self, i: int) -> None:
+        proc, sl = self._procs[i], self._slices[i]
+        proc.join(timeout=1.0)
+        self._lost = (f"environment worker {i} (pid {proc.pid}) ended, exit code"
+                      f" {proc.exitcode}: environments {sl.start}..{sl.stop - 1} of"
+                      f" {self.n} are lost; make a new BatchEnvironment")
+        raise WorkerLost(self._lost)
 
     def specs(self):
         """(action spec, observation spec) of one environment (all are alike)."""
         if self._envs:
             return self._envs[0].action_spec(), self._envs[0].observation_spec()
-        self._conns[0].send(("specs", None))
-        return self._conns[0].recv()
+        self._send(0, ("specs", None))
+        return self._recv(0)
 
     def reset(self) -> list:
         """Reset every environment: their first ``TimeStep``\\ s, in order."""
