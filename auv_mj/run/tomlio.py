@@ -5,10 +5,9 @@
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
-import re
 from typing import Any
+
+import tomli_w
 
 from auv_mj.control.commands import Sine, Value
 from auv_mj.run.schema import Scenario
@@ -77,59 +76,8 @@ def resolved_dict(s: Scenario) -> dict[str, Any]:
     }
 
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else json.dumps(key)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ValueError(f"cannot write a non-finite number {v!r} to TOML")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def _is_table_array(v: Any) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def _emit(lines: list[str], table: dict, prefix: str, *, inline: bool = False) -> None:
-    """Scalars first, then sub-tables; with ``inline``, sub-tables are inline tables."""
-    def nested(v: Any) -> bool:
-        return (isinstance(v, dict) and not inline) or _is_table_array(v)
-
-    for k, v in table.items():
-        if not nested(v):
-            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
-    for k, v in table.items():
-        name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
-        if isinstance(v, dict) and not inline:
-            lines.append("")
-            lines.append(f"[{name}]")
-            _emit(lines, v, name)
-        elif _is_table_array(v):
-            for row in v:
-                lines.append("")
-                lines.append(f"[[{name}]]")
-                _emit(lines, row, name, inline=True)
-
-
 def dumps_toml(data: dict[str, Any], header: str = "") -> str:
-    """Write a dict of TOML types as TOML text (tables after scalars, arrays of tables
-    as ``[[...]]``, tables inside arrays of plain values inline)."""
+    """TOML text of a dict of TOML types (written by ``tomli_w``), after ``header`` as
+    ``#`` comment lines."""
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
-    _emit(lines, data, "")
-    return "\n".join(lines).lstrip("\n") + "\n"
+    return "".join(f"{line}\n" for line in lines) + tomli_w.dumps(data)
