@@ -208,3 +208,30 @@ def test_bundled_guided_scenario_meets_its_expectations_over_the_full_run(name, 
         # to 35 deg by 1.2 s).
         assert rise < {"depth_step": 20.0, "tight_turn": 6.9}[name]
         assert over < 5.0 and g["step_settling_max_s"] is not None
+
+
+def test_a_lawnmowers_turn_points_reach_its_path(tmp_path):
+    """`[mission] turn_points` sets the chords per quarter circle of the path the
+    guidance follows (survey_still: 3 lines, joined by 2 semicircles, the 5 m radius
+    being half the spacing: no straight piece between their quarters), and the
+    resolved scenario keeps it."""
+    from auv_mj.base import paths
+    from auv_mj.control.guidance.missions import TURN_POINTS
+    from auv_mj.run.loop import build_guidance, build_simulator
+
+    data = tomllib.loads((paths.scenarios_dir() / "survey_still.toml").read_text())
+    counts = {}
+    for n in (TURN_POINTS, 8):
+        data["mission"]["turn_points"] = n
+        sc = scenario_from_dict(data, tmp_path / "s.toml")
+        assert sc.guided.options["turn_points"] == n
+        again = scenario_from_dict(tomllib.loads(dumps_toml(resolved_dict(sc))),
+                                   tmp_path / "s.toml")
+        assert again.guided.options["turn_points"] == n
+        sim = build_simulator(sc)
+        try:
+            counts[n] = len(build_guidance(sim, sc).guidance.mission.waypoints)
+        finally:
+            sim.close()
+    # the start, 3 line ends, and n chord ends per quarter circle, 4 quarters
+    assert counts == {n: 4 + 4 * n for n in (TURN_POINTS, 8)}

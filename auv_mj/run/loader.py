@@ -48,6 +48,7 @@ from auv_mj.control.commands import (
     Sine,
     Value,
 )
+from auv_mj.control.guidance.missions import MAX_TURN_POINTS, TURN_POINTS
 from auv_mj.physics.water import Current, HydroSwitches
 from auv_mj.run.metrics import GUIDANCE_METRICS
 from auv_mj.run.options import (
@@ -276,7 +277,7 @@ _DEPTH_MAX = 10000.0  # m, as initial.depth_m
 _SPEED_MAX = 5.0  # m/s, guided missions' speeds
 
 # type -> {key: (kind, required, default)}; kind: "depth", "speed", "length", "pos",
-# "coord", "heading", "period", "xy", "depths", "headings"; a default of None means the
+# "coord", "heading", "period", "xy", "depths", "headings", "chords"; a default of None means the
 # loader fills it in (see _guided).
 _GUIDED_KEYS: dict[str, dict[str, tuple[str, bool, Any]]] = {
     "waypoints": {"speed_m_s": ("speed", False, 1.0)},
@@ -288,6 +289,7 @@ _GUIDED_KEYS: dict[str, dict[str, tuple[str, bool, Any]]] = {
         "depth_m": ("depth", True, None),
         "heading_deg": ("heading", False, 0.0),
         "turn_radius_m": ("length", False, None),  # default: half the spacing
+        "turn_points": ("chords", False, TURN_POINTS),
         "speed_m_s": ("speed", False, 1.0),
     },
     "depth_steps": {
@@ -325,6 +327,12 @@ def _guided_value(ctx: FileContext, key: str, kind: str, value: Any) -> Any:
         return read_number(ctx, key, value, lo=-360.0, hi=360.0)
     if kind == "period":
         return read_number(ctx, key, value, lo=0.0, hi=_MAX_DURATION, lo_open=True)
+    if kind == "chords":
+        n = read_integer(ctx, key, value, lo=1)
+        if n > MAX_TURN_POINTS:
+            raise ctx.fail(key, f"= {n}: expected at most {MAX_TURN_POINTS} chords per"
+                                " quarter circle")
+        return n
     if kind == "xy":
         if (not isinstance(value, list) or len(value) != 2
                 or not all(is_number(x) and math.isfinite(x) for x in value)):

@@ -59,7 +59,7 @@ def build_guidance(sim: Simulator, scenario: Scenario) -> gd.GuidedChannels:
     elif g.type == "lawnmower":
         pts = gd.lawnmower(tuple(o["origin_m"]), o["width_m"], o["length_m"], o["spacing_m"],
                            o["depth_m"], rad(o["heading_deg"]), speed=o["speed_m_s"],
-                           turn_radius=o["turn_radius_m"])
+                           turn_radius=o["turn_radius_m"], turn_points=o["turn_points"])
         mission = gd.WaypointMission(pts, los(o["speed_m_s"]))
     elif g.type == "depth_steps":
         mission = gd.depth_steps(o["depths_m"], o["period_s"], heading=rad(o["heading_deg"]),

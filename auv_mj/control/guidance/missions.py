@@ -238,9 +238,19 @@ class StationKeeping(Mission):
                          cross_track=dist, done=dist <= self.hold_radius)
 
 
+TURN_POINTS = 4
+"""Chords per quarter circle of a lawnmower's turns, by default. Each chord's end turns
+the line-of-sight course by 90 / TURN_POINTS deg at once: with 4, the pan pulses to the
+wrist's cone once per chord in a 5 m turn at 1 m/s (docs/guidance.md, "Turns in a
+lawnmower survey")."""
+
+MAX_TURN_POINTS = 64
+"""The most chords per quarter circle a scenario may ask for."""
+
+
 def lawnmower(origin: tuple[float, float], width: float, length: float, spacing: float,
               depth: float, heading: float = 0.0, *, speed: float | None = None,
-              turn_radius: float | None = None, turn_points: int = 4,
+              turn_radius: float | None = None, turn_points: int = TURN_POINTS,
               start_depth: float | None = None) -> list[Waypoint]:
     """Waypoints of a lawnmower (boustrophedon) survey of a rectangle.
 
@@ -263,7 +273,7 @@ def lawnmower(origin: tuple[float, float], width: float, length: float, spacing:
         heading: direction of the first line (rad).
         speed: speed of every segment (m/s; None: the mission's default).
         turn_radius: radius of the turns (m); None: straight cross legs.
-        turn_points: chords per quarter circle (>= 1).
+        turn_points: chords per quarter circle (1 to :data:`MAX_TURN_POINTS`).
         start_depth: depth of the first waypoint (default ``depth``).
 
     Returns:
@@ -274,8 +284,9 @@ def lawnmower(origin: tuple[float, float], width: float, length: float, spacing:
         raise ValueError("lawnmower: expected length > 0, spacing > 0, width >= 0")
     if turn_radius is not None and not turn_radius > 0.0:
         raise ValueError(f"lawnmower: turn_radius = {turn_radius!r}: expected > 0")
-    if int(turn_points) < 1:
-        raise ValueError(f"lawnmower: turn_points = {turn_points!r}: expected >= 1")
+    if not 1 <= int(turn_points) <= MAX_TURN_POINTS:
+        raise ValueError(f"lawnmower: turn_points = {turn_points!r}: expected 1 to"
+                         f" {MAX_TURN_POINTS}")
     n_lines = int(math.ceil(width / spacing - 1e-9)) + 1
     offsets = [min(i * spacing, width) for i in range(n_lines)]
     c, s = math.cos(heading), math.sin(heading)
