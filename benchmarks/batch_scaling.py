@@ -21,9 +21,13 @@ For each, the wall time per worker count and the speed-up over one worker. With
 ``--repeats k`` each figure is the best of k timings, the worker counts taken in turn
 within each repeat so that a change of the machine's load falls on all of them.
 
+``--paired R`` adds the most load-proof figure: the same environments built once on 1
+and on 2 threads, then R rounds of ``--span`` agent steps on each in turn, back to back,
+beside the same for bare ``mj_step``: the median (and quartiles) of the rounds' ratios.
+
 Usage: ``python benchmarks/batch_scaling.py [--workers 1 2] [--runs 4]
 [--duration 3] [--envs 4 8] [--steps 100] [--repeats 1] [--scenario survey_still]
-[--backends threads processes]``.
+[--backends threads processes] [--paired 15 --span 40]``.
 """
 
 from __future__ import annotations
@@ -106,6 +110,51 @@ def bare_steps(workers: int, n: int, steps: int) -> float:
             return time.perf_counter() - t0
 
 
+def paired(n: int, rounds: int, span: int) -> tuple[list[float], list[float]]:
+    """Per round, (1-thread time / 2-thread time) of ``span`` agent steps of ``n``
+    environments, and of the same physics as bare ``mj_step``\ s, back to back."""
+    rng = np.random.default_rng(0)
+    one = BatchEnvironment("hold_attitude", n, task_kwargs=TASK_KWARGS, workers=1,
+                           backend="threads")
+    two = BatchEnvironment("hold_attitude", n, task_kwargs=TASK_KWARGS, workers=2,
+                           backend="threads")
+    pool = ThreadPoolExecutor(2)
+    try:
+        spec, _ = one.specs()
+        env = one._envs[0]
+        n_sub = round(env.control_timestep() / env.physics.timestep())
+        for b in (one, two):
+            b.reset()
+
+        def agent(b) -> float:
+            t0 = time.perf_counter()
+            for _ in range(span):
+                b.step(rng.uniform(-0.5, 0.5, (n, spec.shape[0])))
+            return time.perf_counter() - t0
+
+        def bare(b) -> float:
+            shares = [[e.physics.sim for e in b._envs[sl]] for sl in b._slices]
+
+            def share(sims) -> None:
+                for sim in sims:
+                    sim.step(n_sub)
+
+            t0 = time.perf_counter()
+            for _ in range(span):
+                list(pool.map(share, shares))
+            return time.perf_counter() - t0
+
+        envs, bares = [], []
+        for _ in range(rounds):
+            envs.append(agent(one) / agent(two))
+            bares.append(bare(one) / bare(two))
+        return envs, bares
+    finally:
+        pool.shutdown()
+        one.close()
+        two.close()
+
+
 def _timed(repeats: int, workers: list[int], run) -> dict[int, float]:
     """Best wall time of ``run(w)`` for every worker count, ``repeats`` rounds in turn."""
     out: dict[int, list[float]] = {w: [] for w in workers}
@@ -134,6 +183,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--backends", nargs="+", choices=BACKENDS, default=list(BACKENDS))
+    ap.add_argument("--paired", type=int, default=0, metavar="ROUNDS")
+    ap.add_argument("--span", type=int, default=40, help="agent steps per paired round")
     args = ap.parse_args()
     path = paths.scenarios_dir() / f"{args.scenario}.toml"
     runs = [load_scenario(path, duration=args.duration, seed=s, rerun=False, report=False)
@@ -161,6 +212,13 @@ def main() -> None:
         _table(f"{n} x bare mj_step of the same model, {args.steps} rounds of one agent"
                " step's physics, threads", "agent steps/s", args.workers, walls,
                n * args.steps)
+        if args.paired > 0:
+            envs, bares = paired(n, args.paired, args.span)
+            print(f"\n{n} x hold_attitude, 2 threads against 1, {args.paired} back-to-back"
+                  f" rounds of {args.span} agent steps: median (quartiles)")
+            for label, r in (("environments", envs), ("bare mj_step", bares)):
+                q1, med, q3 = np.percentile(r, [25, 50, 75])
+                print(f"{label:>14s} {med:5.2f} ({q1:.2f}-{q3:.2f})")
 
 
 if __name__ == "__main__":
