@@ -684,3 +684,54 @@ def test_station_keeping_against_a_current(table):
     assert dist.max() < 1.0
     assert abs(wrap(a["heading"][-1] + math.pi / 2)) < math.radians(5.0)
     assert np.abs(a["depth"][late] - 5.0).max() < 0.1
+
+
+@pytest.mark.parametrize("sgn", [1.0, -1.0])
+def test_arc_errors_against_the_circle(sgn):
+    """On a quarter circle of radius 5 m (left or right turn, from (0, 0) heading +x):
+    the along-track distance is R times the angle turned, the cross-track error
+    sgn (R - r) and the path angle the tangent; before the start and beyond the end
+    the tangent lines at the ends carry on."""
+    R = 5.0
+    c = (0.0, sgn * R)  # the centre, on the turning side
+    end = (R, sgn * R)  # a quarter turn later
+    for turned in (0.1, 0.7, 1.2):
+        for r in (4.0, 5.0, 6.5):
+            x = c[0] + r * math.sin(turned)
+            y = c[1] - sgn * r * math.cos(turned)
+            xe, ye, pi_p, L = G.arc_errors(0.0, 0.0, *end, sgn / R, x, y)
+            assert L == pytest.approx(0.5 * math.pi * R, rel=1e-12)
+            assert xe == pytest.approx(R * turned, rel=1e-12)
+            assert ye == pytest.approx(sgn * (R - r), abs=1e-12)
+            assert pi_p == pytest.approx(sgn * turned, abs=1e-12)
+    # before the start: the line y = 0 heading +x; beyond the end: the line x = R
+    xe, ye, pi_p, _ = G.arc_errors(0.0, 0.0, *end, sgn / R, -2.0, 0.3)
+    assert (xe, ye, pi_p) == pytest.approx((-2.0, 0.3, 0.0), abs=1e-12)
+    xe, ye, pi_p, L = G.arc_errors(0.0, 0.0, *end, sgn / R, R + 0.4, sgn * (R + 3.0))
+    assert xe == pytest.approx(L + 3.0, abs=1e-12)
+    assert ye == pytest.approx(-0.4 * sgn, abs=1e-12)
+    assert pi_p == pytest.approx(sgn * 0.5 * math.pi, abs=1e-12)
+
+
+def test_following_the_arcs_removes_the_course_steps_of_a_polyline_turn():
+    """A lawnmower turn flown point by point along its true circle: with the chords
+    the LOS course steps by several degrees at each waypoint switch (the chord's
+    angle, 22.5 deg, less what the lookahead smooths), with ``arcs`` it turns with
+    the path (no step between 2 cm samples beyond the circle's own turn over 2 cm,
+    0.23 deg, plus 5 %), and on the first line both give the same course to the bit."""
+    R = 5.0
+    wps = G.lawnmower((0.0, 0.0), 10.0, 20.0, 10.0, 5.0, turn_radius=R)
+    path = [(x, 0.0) for x in np.arange(10.0, 20.0, 0.02)]
+    path += [(20.0 + R * math.sin(t), R - R * math.cos(t))
+             for t in np.arange(0.0, math.pi, 0.02 / R)]
+    path += [(x, 10.0) for x in np.arange(20.0, 10.0, -0.02)]
+    steps, courses = {}, {}
+    for arcs in (False, True):
+        los = G.LineOfSight(wps, G.LOSParams(arcs=arcs))
+        chi = [los.update(x, y).course for x, y in path]
+        courses[arcs] = chi
+        steps[arcs] = max(abs(wrap(b - a)) for a, b in zip(chi, chi[1:]))
+    assert math.degrees(steps[False]) > 5.0
+    assert steps[True] < 1.05 * 0.02 / R
+    first_line = int(8.0 / 0.02)  # before the first turn's switch
+    assert courses[True][:first_line] == courses[False][:first_line]

@@ -137,7 +137,7 @@ def test_autopilot_and_los_tables_round_trip_and_reach_the_guidance(tmp_path):
     assert s.guidance.autopilot["pitch_kp"] == 3.0  # defaults filled in
     assert s.guidance.los == {"lookahead": 4.0, "acceptance_radius": 1.0,
                               "switch_on_pass": False, "integral_gain": 0.0,
-                              "max_integral": 20.0}
+                              "max_integral": 20.0, "arcs": False}
     back = tmp_path / "back.toml"
     back.write_text(dumps_toml(resolved_dict(s)))
     assert load_scenario(back).replace(path=path) == s
@@ -235,3 +235,27 @@ def test_a_lawnmowers_turn_points_reach_its_path(tmp_path):
             sim.close()
     # the start, 3 line ends, and n chord ends per quarter circle, 4 quarters
     assert counts == {n: 4 + 4 * n for n in (TURN_POINTS, 8)}
+
+
+def test_the_arcs_option_reaches_the_line_of_sight(tmp_path):
+    """`[guidance.los] arcs = true` gives the mission's line of sight its arcs (and a
+    resolved scenario keeps it); a value that is not a boolean is one line."""
+    from auv_mj.base import paths
+    from auv_mj.run.loop import build_guidance, build_simulator
+
+    data = tomllib.loads((paths.scenarios_dir() / "survey_still.toml").read_text())
+    for arcs in (False, True):
+        data["guidance"]["los"] = {"arcs": arcs}
+        sc = scenario_from_dict(data, tmp_path / "s.toml")
+        again = scenario_from_dict(tomllib.loads(dumps_toml(resolved_dict(sc))),
+                                   tmp_path / "s.toml")
+        assert again.guidance.los["arcs"] is arcs
+        sim = build_simulator(sc)
+        try:
+            assert build_guidance(sim, sc).guidance.mission.los.params.arcs is arcs
+        finally:
+            sim.close()
+    data["guidance"]["los"] = {"arcs": 1}
+    with pytest.raises(ScenarioError, match=r"guidance\.los\.arcs = 1: expected true or"
+                                            r" false"):
+        scenario_from_dict(data, tmp_path / "s.toml")

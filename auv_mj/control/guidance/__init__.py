@@ -64,7 +64,7 @@ Modules (everything is re-exported here, ``from auv_mj.control import guidance``
 * ``types``: :class:`Measurement`, :class:`Reference`, :class:`ControlCommand`,
   :class:`Waypoint` (angles wrap with :func:`auv_mj.base.frames.wrap`, rpm convert with
   :data:`auv_mj.base.units.RPM`).
-* ``los``: :class:`LOSParams`, :class:`PathState`, :func:`segment_errors`,
+* ``los``: :class:`LOSParams`, :class:`PathState`, :func:`segment_errors`, :func:`arc_errors`,
   :class:`LineOfSight`.
 * ``autopilots``: :class:`AutopilotGains`, :class:`HeadingAutopilot`,
   :class:`DepthAutopilot`, :class:`SpeedTable`, :class:`SpeedController`.
@@ -111,6 +111,7 @@ from auv_mj.control.guidance.los import (
     LineOfSight,
     LOSParams,
     PathState,
+    arc_errors,
     segment_errors,
 )
 from auv_mj.control.guidance.missions import (
@@ -137,6 +138,7 @@ __all__ = [
     "Waypoint",
     "LOSParams",
     "PathState",
+    "arc_errors",
     "segment_errors",
     "LineOfSight",
     "AutopilotGains",

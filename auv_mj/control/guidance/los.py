@@ -16,6 +16,7 @@ __all__ = [
     "LOSParams",
     "PathState",
     "segment_errors",
+    "arc_errors",
     "LineOfSight",
 ]
 
@@ -35,6 +36,12 @@ class LOSParams:
             steady cross-track error of a current; 0 = plain LOS.
         max_integral: bound on the ILOS state (m).
         default_speed: speed (m/s) of the segments whose waypoint gives none.
+        arcs: follow a segment whose end waypoint carries a curvature (a lawnmower's
+            turn) as the arc of that curvature through its two waypoints
+            (:func:`arc_errors`), instead of as the chord, and switch from it
+            where the vehicle passes its end (not at the acceptance circle): the
+            course then turns with the path instead of by the chords' angle at
+            each waypoint.
     """
 
     lookahead: float = 3.0
@@ -43,6 +50,7 @@ class LOSParams:
     integral_gain: float = 0.0
     max_integral: float = 20.0
     default_speed: float = 1.0
+    arcs: bool = False
 
     def __post_init__(self) -> None:
         check_number("lookahead", self.lookahead, lo=0.0, lo_open=True)
@@ -108,6 +116,52 @@ def segment_errors(x0: float, y0: float, x1: float, y1: float,
     return dx * c + dy * s, -dx * s + dy * c, pi_p
 
 
+def arc_errors(x0: float, y0: float, x1: float, y1: float, curvature: float,
+               x: float, y: float) -> tuple[float, float, float, float]:
+    """Along-track distance, cross-track error and path angle of (x, y) on the arc of
+    ``curvature`` (1/m, positive turning left) from (x0, y0) to (x1, y1).
+
+    The arc is the shorter one of radius R = 1/|curvature| through both points, its
+    centre c on the turning side of the chord. On it (the vehicle's radial angle
+    between the ends') the along-track distance is R times the angle turned from the
+    start, the cross-track error sgn(curvature) (R - |p - c|) (positive left, as for
+    :func:`segment_errors`) and the path angle the tangent's direction at the
+    vehicle's radial line. Before the start and beyond the end the path continues
+    along the tangent lines at the ends (the straight legs a lawnmower's turn joins),
+    so that the path, and with it the LOS course, is continuous in direction. A
+    curvature too large for the chord (R < half its length) or zero gives the chord.
+
+    Returns:
+        (x_e, y_e, pi_p, L): along-track (m), cross-track (m), path angle (rad) and
+        the arc's length (m).
+    """
+    dx, dy = x1 - x0, y1 - y0
+    chord = math.hypot(dx, dy)
+    if curvature == 0.0 or abs(curvature) * chord > 2.0:
+        xe, ye, pi_p = segment_errors(x0, y0, x1, y1, x, y)
+        return xe, ye, pi_p, chord
+    sgn = 1.0 if curvature > 0.0 else -1.0
+    R = 1.0 / abs(curvature)
+    half = math.asin(0.5 * chord / R)  # half the angle the arc subtends
+    h = math.sqrt(max(R * R - 0.25 * chord * chord, 0.0))
+    nx, ny = -dy / chord, dx / chord  # the chord's left normal
+    cx, cy = 0.5 * (x0 + x1) + sgn * h * nx, 0.5 * (y0 + y1) + sgn * h * ny
+    theta0 = math.atan2(y0 - cy, x0 - cx)
+    turned = sgn * wrap(math.atan2(y - cy, x - cx) - theta0)
+    L = 2.0 * half * R
+    if turned < 0.0 or turned > 2.0 * half:  # on a tangent line at an end
+        end = turned > 2.0 * half
+        theta = theta0 + sgn * (2.0 * half if end else 0.0)
+        pi_p = theta + sgn * 0.5 * math.pi
+        px, py = (x1, y1) if end else (x0, y0)
+        c, s = math.cos(pi_p), math.sin(pi_p)
+        ex, ey = x - px, y - py
+        return (L if end else 0.0) + ex * c + ey * s, -ex * s + ey * c, wrap(pi_p), L
+    r = math.hypot(x - cx, y - cy)
+    pi_p = math.atan2(y - cy, x - cx) + sgn * 0.5 * math.pi
+    return R * turned, sgn * (R - r), wrap(pi_p), L
+
+
 class LineOfSight:
     """Lookahead-based LOS over 3-D waypoints, with an optional integral term.
 
@@ -162,12 +216,24 @@ class LineOfSight:
 
     def _reached(self, k: int, x: float, y: float) -> bool:
         a, b = self.waypoints[k], self.waypoints[k + 1]
+        if self.params.arcs and b.curvature != 0.0:
+            # an arc ends where the vehicle passes its end's radial line, not at the
+            # acceptance circle: the next leg starts along the arc's end tangent
+            return self._errors(k, x, y)[0] >= self._errors(k, b.x, b.y)[3]
         if math.hypot(b.x - x, b.y - y) <= self.params.acceptance_radius:
             return True
         if self.params.switch_on_pass:
-            xe, _, _ = segment_errors(a.x, a.y, b.x, b.y, x, y)
-            return xe >= math.hypot(b.x - a.x, b.y - a.y)
+            xe, _, _, L = self._errors(k, x, y)
+            return xe >= L
         return False
+
+    def _errors(self, k: int, x: float, y: float) -> tuple[float, float, float, float]:
+        """(x_e, y_e, pi_p, L) on segment ``k``: its chord, or its arc (``arcs``)."""
+        a, b = self.waypoints[k], self.waypoints[k + 1]
+        if self.params.arcs and b.curvature != 0.0:
+            return arc_errors(a.x, a.y, b.x, b.y, b.curvature, x, y)
+        xe, ye, pi_p = segment_errors(a.x, a.y, b.x, b.y, x, y)
+        return xe, ye, pi_p, math.hypot(b.x - a.x, b.y - a.y)
 
     def update(self, x: float, y: float, dt: float = 0.0, vx: float = 0.0,
                vy: float = 0.0) -> PathState:
@@ -187,8 +253,7 @@ class LineOfSight:
                 self.done = True
         k = self.segment
         a, b = self.waypoints[k], self.waypoints[k + 1]
-        xe, ye, pi_p = segment_errors(a.x, a.y, b.x, b.y, x, y)
-        L = math.hypot(b.x - a.x, b.y - a.y)
+        xe, ye, pi_p, L = self._errors(k, x, y)
         kappa = P.integral_gain
         D = P.lookahead
         if kappa > 0.0 and dt > 0.0:
