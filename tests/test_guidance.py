@@ -735,3 +735,30 @@ def test_following_the_arcs_removes_the_course_steps_of_a_polyline_turn():
     assert steps[True] < 1.05 * 0.02 / R
     first_line = int(8.0 / 0.02)  # before the first turn's switch
     assert courses[True][:first_line] == courses[False][:first_line]
+
+
+def test_the_integral_los_carries_on_across_a_turns_arcs_only():
+    """With ``arcs`` the ILOS state survives a switch between two arcs of one turn (one
+    path, no new error to integrate from zero) and restarts where a line begins; with
+    chords it restarts at every waypoint, as before."""
+    R = 5.0
+    wps = G.lawnmower((0.0, 0.0), 10.0, 20.0, 10.0, 5.0, turn_radius=R)
+    for arcs in (True, False):
+        los = G.LineOfSight(wps, G.LOSParams(arcs=arcs, integral_gain=0.5))
+        kept, lost = [], []
+        for t in np.arange(0.0, math.pi, 0.01):  # 0.3 m outside the turn's circle
+            x, y = 20.0 + (R + 0.3) * math.sin(t), R - (R + 0.3) * math.cos(t)
+            before, seg = los.integral, los.segment
+            los.update(x, y, dt=0.05)
+            if los.segment != seg and seg >= 1:
+                (kept if los.integral != 0.0 and abs(los.integral) >= abs(before) * 0.9
+                 else lost).append(los.segment)
+        last_arc = len(wps) - 2  # the segment that ends the turn at the next line
+        if arcs:
+            assert kept and all(k < last_arc for k in kept)
+        else:
+            assert not kept
+    los = G.LineOfSight(wps, G.LOSParams(arcs=True, integral_gain=0.5))
+    los.segment, los.integral = 8, 1.0  # the turn's last arc, then the next line
+    los.update(20.0 - 0.5, 10.3, dt=0.05)
+    assert los.segment == 9 and abs(los.integral) < 0.1  # restarted on the line

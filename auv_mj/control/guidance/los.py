@@ -41,7 +41,7 @@ class LOSParams:
             (:func:`arc_errors`), instead of as the chord, and switch from it
             where the vehicle passes its end (not at the acceptance circle): the
             course then turns with the path instead of by the chords' angle at
-            each waypoint.
+            each waypoint. The integral LOS carries on across a turn's arcs.
     """
 
     lookahead: float = 3.0
@@ -227,6 +227,12 @@ class LineOfSight:
             return xe >= L
         return False
 
+    def _same_arc(self, k: int, j: int) -> bool:
+        """Segments ``k`` and ``j`` are followed as arcs of one turn (``arcs``, the same
+        nonzero curvature): the integral LOS carries on across them."""
+        ck, cj = self.waypoints[k + 1].curvature, self.waypoints[j + 1].curvature
+        return self.params.arcs and ck != 0.0 and ck == cj
+
     def _errors(self, k: int, x: float, y: float) -> tuple[float, float, float, float]:
         """(x_e, y_e, pi_p, L) on segment ``k``: its chord, or its arc (``arcs``)."""
         a, b = self.waypoints[k], self.waypoints[k + 1]
@@ -248,7 +254,8 @@ class LineOfSight:
         while not self.done and self._reached(self.segment, x, y):
             if self.segment < self.segments - 1:
                 self.segment += 1
-                self.integral = 0.0
+                if not self._same_arc(self.segment - 1, self.segment):
+                    self.integral = 0.0
             else:
                 self.done = True
         k = self.segment
