@@ -231,3 +231,20 @@ def test_a_misspelt_task_argument_fails_the_batch_at_once(backend):
     with pytest.raises(TypeError, match="action_mod"):
         BatchEnvironment("hold_attitude", 2, task_kwargs={"action_mod": "high"},
                          workers=2, backend=backend)
+
+
+def test_the_vector_rollouts_example_runs_and_counts_its_episodes(capsys):
+    """examples/vector_rollouts.py, small: 2 environments, 0.1 s episodes (2 agent
+    steps, then the autoreset step), 7 vector steps: each environment ends 2 episodes."""
+    pytest.importorskip("gymnasium")
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "vector_rollouts.py"
+    spec = importlib.util.spec_from_file_location("vector_rollouts", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["--envs", "2", "--steps", "7", "--time-limit", "0.1", "--fidelity", "fast"])
+    out = capsys.readouterr().out
+    assert "14 agent steps" in out
+    assert "4 episodes ended" in out
