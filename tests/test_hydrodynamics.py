@@ -367,3 +367,28 @@ def test_a_sheared_current_acts_on_each_strip_at_its_own_depth(hull_alone):
     flat.data.time = 2.3
     flat.set_pose(R, nu)
     assert np.abs(np.array(flat.hook.terms["hull_viscous"]) - got).max() > 0.01 * np.abs(got).max()
+
+
+def test_plant_coefficients_are_derived_once_per_parameters_and_geometry():
+    """from_params caches: equal parameters and the same geometry give the same object,
+    equal field by field to a fresh derivation and read-only (no holder can change
+    what another sees); other parameters or another geometry object derive anew."""
+    import dataclasses
+
+    p = default_params()
+    geo = VehicleGeometry.from_params(p)
+    a = PlantCoefficients.from_params(p, geo)
+    assert PlantCoefficients.from_params(with_overrides(p, {}), geo) is a
+    fresh = PlantCoefficients.derive(p, geo)
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(fresh, f.name)
+        if isinstance(x, np.ndarray):
+            assert np.array_equal(x, y) and not x.flags.writeable
+        elif isinstance(x, float):
+            assert x == y or (math.isnan(x) and math.isnan(y))
+    with pytest.raises(ValueError, match="read-only"):
+        a.added_mass[0, 0] = 1.0
+    q = with_overrides(p, {"water.density": 1000.0})
+    b = PlantCoefficients.from_params(q, VehicleGeometry.from_params(q))
+    assert b is not a and b.rho == 1000.0
+    assert PlantCoefficients.from_params(p, VehicleGeometry._build(p)) is not a

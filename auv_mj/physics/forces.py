@@ -11,6 +11,7 @@ SI units.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -47,6 +48,10 @@ def weinig_factor(sigma):
     """
     x = 0.5 * math.pi * np.asarray(sigma, dtype=float)
     return np.where(x > 0.0, np.tanh(x) / np.where(x > 0.0, x, 1.0), 1.0)
+
+
+# from_params' cache: (params, id(geometry)) -> (geometry, coefficients), oldest first
+_COEFFICIENTS: dict[tuple, tuple] = {}
 
 
 @dataclass(frozen=True)
@@ -139,7 +144,29 @@ class PlantCoefficients:
 
     @classmethod
     def from_params(cls, p: VehicleParams, geo) -> "PlantCoefficients":
-        """Derive the coefficients.
+        """The coefficients of ``p`` and its geometry ``geo``: a pure function of them,
+        so it is derived once per process for equal parameters and the same geometry
+        object (about 2 ms each time otherwise: an environment re-derives them at every
+        reset, when it draws a new current) and shared, its arrays read-only. Derived
+        by :meth:`derive` (see there for the arguments).
+        """
+        key = (p, id(geo))
+        hit = _COEFFICIENTS.get(key)
+        if hit is not None and hit[0] is geo:  # the geometry held there: no reused id
+            return hit[1]
+        c = cls.derive(p, geo)
+        for f in dataclasses.fields(c):
+            value = getattr(c, f.name)
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+        if len(_COEFFICIENTS) >= 16:  # a study varies a few parameters: keep the recent
+            _COEFFICIENTS.pop(next(iter(_COEFFICIENTS)))
+        _COEFFICIENTS[key] = (geo, c)
+        return c
+
+    @classmethod
+    def derive(cls, p: VehicleParams, geo) -> "PlantCoefficients":
+        """Derive the coefficients (:meth:`from_params` caches them).
 
         Args:
             p: vehicle parameters. ``[screw] torque_model = "paper"`` uses the paper's
