@@ -259,3 +259,34 @@ def test_the_arcs_option_reaches_the_line_of_sight(tmp_path):
     with pytest.raises(ScenarioError, match=r"guidance\.los\.arcs = 1: expected true or"
                                             r" false"):
         scenario_from_dict(data, tmp_path / "s.toml")
+
+
+def test_the_crab_settings_reach_a_path_mission(tmp_path):
+    """`[guidance.crab]` sets how a path mission turns its course into a heading
+    (WaypointMission's crab arguments; the defaults are the class's own) and a
+    resolved scenario keeps it; the other missions have none."""
+    from auv_mj.base import paths
+    from auv_mj.control.guidance.missions import WaypointMission
+    from auv_mj.run.loop import build_guidance, build_simulator
+
+    data = tomllib.loads((paths.scenarios_dir() / "survey_still.toml").read_text())
+    default = WaypointMission([(0.0, 0.0, 5.0), (10.0, 0.0, 5.0)])
+    for table, want in (({}, ("current", default.crab_time_constant,
+                              default.min_crab_speed, default.max_crab)),
+                        ({"mode": "course", "time_constant_s": 0.3, "max_deg": 30.0},
+                         ("course", 0.3, default.min_crab_speed, math.radians(30.0)))):
+        data["guidance"]["crab"] = table
+        sc = scenario_from_dict(data, tmp_path / "s.toml")
+        again = scenario_from_dict(tomllib.loads(dumps_toml(resolved_dict(sc))),
+                                   tmp_path / "s.toml")
+        assert again.guidance.crab == sc.guidance.crab
+        sim = build_simulator(sc)
+        try:
+            m = build_guidance(sim, sc).guidance.mission
+            assert (m.crab_mode, m.crab_time_constant, m.min_crab_speed,
+                    m.max_crab) == want
+        finally:
+            sim.close()
+    steps = scenario_from_dict(tomllib.loads(
+        (paths.scenarios_dir() / "depth_step.toml").read_text()), tmp_path / "d.toml")
+    assert steps.guidance.crab == {}

@@ -48,7 +48,14 @@ from auv_mj.control.commands import (
     Sine,
     Value,
 )
-from auv_mj.control.guidance.missions import MAX_TURN_POINTS, TURN_POINTS
+from auv_mj.control.guidance.missions import (
+    CRAB_MODES,
+    CRAB_TIME_CONSTANT_S,
+    MAX_CRAB_DEG,
+    MAX_TURN_POINTS,
+    MIN_CRAB_SPEED_M_S,
+    TURN_POINTS,
+)
 from auv_mj.physics.water import Current, HydroSwitches
 from auv_mj.run.metrics import GUIDANCE_METRICS
 from auv_mj.run.options import (
@@ -394,7 +401,8 @@ def _guidance(ctx: FileContext, data: dict, guided: GuidedMission | None,
     from auv_mj.control.guidance import AutopilotGains, LOSParams
 
     g = read_table(ctx, data, "guidance")
-    check_keys(ctx, g, "guidance", ("rate_hz", "stop_when_done", "autopilot", "los"))
+    check_keys(ctx, g, "guidance", ("rate_hz", "stop_when_done", "autopilot", "los",
+                                    "crab"))
     default = min(50.0, 1.0 / control_period)
     rate = read_number(ctx, "guidance.rate_hz", g.get("rate_hz", default), lo=0.0, lo_open=True,
                    hi=1.0 / control_period * (1.0 + STEP_TOL))
@@ -413,7 +421,31 @@ def _guidance(ctx: FileContext, data: dict, guided: GuidedMission | None,
                                    fill={"max_rpm": params.drive.max_speed_rpm}),
         los=_dataclass_table(ctx, read_table(ctx, g, "los", "guidance"), "guidance.los",
                              LOSParams, exclude=("default_speed",)),
+        crab=_crab(ctx, read_table(ctx, g, "crab", "guidance"), guided),
     )
+
+
+def _crab(ctx: FileContext, table: dict, guided: GuidedMission | None) -> dict[str, Any]:
+    """``[guidance.crab]``: how a path mission turns its course into a heading."""
+    if guided is None or guided.type not in ("waypoints", "lawnmower"):
+        if table:
+            raise ctx.fail("guidance.crab", "expected only with a waypoints or lawnmower"
+                                            " mission (the path missions)")
+        return {}
+    check_keys(ctx, table, "guidance.crab",
+               ("mode", "time_constant_s", "min_speed_m_s", "max_deg"))
+    key = "guidance.crab."
+    return {
+        "mode": read_choice(ctx, key + "mode", table.get("mode", "current"), CRAB_MODES),
+        "time_constant_s": read_number(ctx, key + "time_constant_s",
+                                       table.get("time_constant_s", CRAB_TIME_CONSTANT_S),
+                                       lo=0.0, hi=1e4),
+        "min_speed_m_s": read_number(ctx, key + "min_speed_m_s",
+                                     table.get("min_speed_m_s", MIN_CRAB_SPEED_M_S),
+                                     lo=0.0, hi=_SPEED_MAX),
+        "max_deg": read_number(ctx, key + "max_deg", table.get("max_deg", MAX_CRAB_DEG),
+                               lo=0.0, hi=89.0),
+    }
 
 
 def _dataclass_table(ctx: FileContext, table: dict, prefix: str, cls,

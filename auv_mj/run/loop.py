@@ -52,15 +52,20 @@ def build_guidance(sim: Simulator, scenario: Scenario) -> gd.GuidedChannels:
 
     def los(speed: float) -> gd.LOSParams:
         return gd.LOSParams(**spec.los, default_speed=speed)
+
+    c = spec.crab
+    crab = ({} if not c else
+            {"crab": c["mode"], "crab_time_constant": c["time_constant_s"],
+             "min_crab_speed": c["min_speed_m_s"], "max_crab_deg": c["max_deg"]})
     if g.type == "waypoints":
         start = gd.Waypoint(ini.x_m, ini.y_m, ini.depth_m, o["speed_m_s"], False)
         pts = [start] + [gd.Waypoint(x, y, z, o["speed_m_s"]) for x, y, z in g.waypoints]
-        mission = gd.WaypointMission(pts, los(o["speed_m_s"]))
+        mission = gd.WaypointMission(pts, los(o["speed_m_s"]), **crab)
     elif g.type == "lawnmower":
         pts = gd.lawnmower(tuple(o["origin_m"]), o["width_m"], o["length_m"], o["spacing_m"],
                            o["depth_m"], rad(o["heading_deg"]), speed=o["speed_m_s"],
                            turn_radius=o["turn_radius_m"], turn_points=o["turn_points"])
-        mission = gd.WaypointMission(pts, los(o["speed_m_s"]))
+        mission = gd.WaypointMission(pts, los(o["speed_m_s"]), **crab)
     elif g.type == "depth_steps":
         mission = gd.depth_steps(o["depths_m"], o["period_s"], heading=rad(o["heading_deg"]),
                                  speed=o["speed_m_s"])

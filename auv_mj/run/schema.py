@@ -166,12 +166,18 @@ class GuidanceSpec:
             :class:`auv_mj.control.guidance.AutopilotGains` (defaults filled in).
         los: ``[guidance.los]``, the fields of :class:`auv_mj.control.guidance.LOSParams`
             but ``default_speed`` (the mission's ``speed_m_s`` owns it).
+        crab: ``[guidance.crab]`` of a path mission (waypoints, lawnmower): ``mode``,
+            ``time_constant_s``, ``min_speed_m_s``, ``max_deg``, the arguments
+            ``crab``, ``crab_time_constant``, ``min_crab_speed``, ``max_crab_deg`` of
+            :class:`auv_mj.control.guidance.WaypointMission` (defaults filled in);
+            empty for the other missions.
     """
 
     rate_hz: float = 50.0
     stop_when_done: bool = False
     autopilot: dict[str, Any] = field(default_factory=dict)
     los: dict[str, Any] = field(default_factory=dict)
+    crab: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

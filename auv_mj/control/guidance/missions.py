@@ -39,6 +39,13 @@ class Mission:
 CRAB_MODES = ("current", "course", "none")
 """How :class:`WaypointMission` turns the LOS course into a heading."""
 
+CRAB_TIME_CONSTANT_S = 5.0
+""":class:`WaypointMission`'s default ``crab_time_constant`` (s)."""
+MIN_CRAB_SPEED_M_S = 0.2
+""":class:`WaypointMission`'s default ``min_crab_speed`` (m/s)."""
+MAX_CRAB_DEG = 45.0
+""":class:`WaypointMission`'s default ``max_crab_deg`` (deg)."""
+
 
 class WaypointMission(Mission):
     """Follow waypoints with :class:`LineOfSight`.
@@ -74,8 +81,9 @@ class WaypointMission(Mission):
     """
 
     def __init__(self, waypoints: Sequence[Waypoint], los: LOSParams | None = None, *,
-                 crab: str = "current", crab_time_constant: float = 5.0,
-                 min_crab_speed: float = 0.2, max_crab_deg: float = 45.0,
+                 crab: str = "current", crab_time_constant: float = CRAB_TIME_CONSTANT_S,
+                 min_crab_speed: float = MIN_CRAB_SPEED_M_S,
+                 max_crab_deg: float = MAX_CRAB_DEG,
                  rate_feedforward: bool = True):
         if crab not in CRAB_MODES:
             raise ValueError(
