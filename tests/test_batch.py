@@ -94,10 +94,10 @@ def test_an_environments_compiled_substeps_release_the_gil():
 
     if native.unavailable_reason() is not None:
         pytest.skip(f"no compiled library here: {native.unavailable_reason()}")
-    # one agent step of 2 s: 2000 compiled substeps of the fast model, 40-100 ms
+    # one agent step of 5 s: 5000 compiled substeps of the fast model, 50-250 ms
     env = envs.load("hold_attitude", task_kwargs={"action_mode": "high", "fidelity": "fast",
                                                   "compiled": True},
-                    environment_kwargs={"control_timestep": 2.0})
+                    environment_kwargs={"control_timestep": 5.0})
     try:
         env.reset()
         env.step(np.zeros(env.action_spec().shape))  # binds and warms the library
