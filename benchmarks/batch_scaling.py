@@ -35,12 +35,11 @@ from __future__ import annotations
 import argparse
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from auv_mj.base import paths
-from auv_mj.envs.batch import BACKENDS, BatchEnvironment
+from auv_mj.envs.batch import BACKENDS, BatchEnvironment, ThreadShares
 from auv_mj.run.batch import BatchRunner
 from auv_mj.run.loader import load_scenario
 
@@ -88,41 +87,41 @@ def gym_steps(workers: int, n: int, steps: int) -> float:
         vec.close()
 
 
+def _bare_rounds(batch: BatchEnvironment, rounds: int) -> float:
+    """Wall time of ``rounds`` lockstep rounds of one agent step's physics (``n_sub``
+    bare ``mj_step``\\ s, hooks in, no controller) of a threads batch's environments,
+    on as many threads as the batch has workers."""
+    envs = batch.environments
+    sims = [e.physics.sim for e in envs]
+    n_sub = round(envs[0].control_timestep() / envs[0].physics.timestep())
+    threads = ThreadShares(len(sims), batch.workers, "bare")
+    try:
+        t0 = time.perf_counter()
+        for _ in range(rounds):
+            threads.map(lambda i: sims[i].step(n_sub))  # mj_step, the GIL released
+        return time.perf_counter() - t0
+    finally:
+        threads.close()
+
+
 def bare_steps(workers: int, n: int, steps: int) -> float:
-    """``steps`` lockstep rounds of ``n_sub`` bare ``mj_step``\\ s of ``n`` environments'
-    simulators (hooks in, no controller) on ``workers`` threads."""
+    """``steps`` rounds of bare ``mj_step`` of ``n`` environments on ``workers`` threads."""
     with BatchEnvironment("hold_attitude", n, task_kwargs=TASK_KWARGS, workers=workers,
                           backend="threads") as batch:
         batch.reset()
-        sims = [e.physics.sim for e in batch._envs]
-        env = batch._envs[0]
-        n_sub = round(env.control_timestep() / env.physics.timestep())
-        shares = [sims[sl] for sl in batch._slices]
-
-        def share(i: int) -> None:
-            for sim in shares[i]:
-                sim.step(n_sub)  # mj_step, the GIL released
-
-        with ThreadPoolExecutor(workers) as pool:
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                list(pool.map(share, range(len(shares))))
-            return time.perf_counter() - t0
+        return _bare_rounds(batch, steps)
 
 
 def paired(n: int, rounds: int, span: int) -> tuple[list[float], list[float]]:
     """Per round, (1-thread time / 2-thread time) of ``span`` agent steps of ``n``
-    environments, and of the same physics as bare ``mj_step``\ s, back to back."""
+    environments, and of the same physics as bare ``mj_step``\\ s, back to back."""
     rng = np.random.default_rng(0)
     one = BatchEnvironment("hold_attitude", n, task_kwargs=TASK_KWARGS, workers=1,
                            backend="threads")
     two = BatchEnvironment("hold_attitude", n, task_kwargs=TASK_KWARGS, workers=2,
                            backend="threads")
-    pool = ThreadPoolExecutor(2)
     try:
         spec, _ = one.specs()
-        env = one._envs[0]
-        n_sub = round(env.control_timestep() / env.physics.timestep())
         for b in (one, two):
             b.reset()
 
@@ -132,25 +131,12 @@ def paired(n: int, rounds: int, span: int) -> tuple[list[float], list[float]]:
                 b.step(rng.uniform(-0.5, 0.5, (n, spec.shape[0])))
             return time.perf_counter() - t0
 
-        def bare(b) -> float:
-            shares = [[e.physics.sim for e in b._envs[sl]] for sl in b._slices]
-
-            def share(sims) -> None:
-                for sim in sims:
-                    sim.step(n_sub)
-
-            t0 = time.perf_counter()
-            for _ in range(span):
-                list(pool.map(share, shares))
-            return time.perf_counter() - t0
-
         envs, bares = [], []
         for _ in range(rounds):
             envs.append(agent(one) / agent(two))
-            bares.append(bare(one) / bare(two))
+            bares.append(_bare_rounds(one, span) / _bare_rounds(two, span))
         return envs, bares
     finally:
-        pool.shutdown()
         one.close()
         two.close()
 

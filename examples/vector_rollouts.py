@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> None:
     rng = np.random.default_rng(args.seed)
     try:
         obs, _ = vec.reset(seed=args.seed)
+        dt = vec.unwrapped.envs[0].dm_env.control_timestep()  # s per agent step
         n_obs = obs.shape[1]
         # the buffer a learner would fill: (step, env, ...)
         observations = np.zeros((args.steps, args.envs, n_obs))
@@ -63,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
     steps = args.steps * args.envs
     print(f"{args.envs} x auv_mj/{args.task}-v0 ({args.fidelity}): {steps} agent steps"
           f" in {wall:.2f} s, {steps / wall:.0f} agent steps/s"
-          f" ({steps * 0.05 / wall:.0f} s simulated per s)")
+          f" ({steps * dt / wall:.0f} s simulated per s)")
     if returns:
         print(f"{len(returns)} episodes ended; return mean {np.mean(returns):.2f},"
               f" min {np.min(returns):.2f}, max {np.max(returns):.2f}")

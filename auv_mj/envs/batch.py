@@ -32,12 +32,14 @@ backend and the number of workers (``tests/test_batch.py``).
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
+from typing import NoReturn
 
 import numpy as np
 
-__all__ = ["BACKENDS", "BatchEnvironment", "WorkerLost", "default_backend"]
+__all__ = ["BACKENDS", "BatchEnvironment", "ThreadShares", "WorkerLost", "default_backend",
+           "shares"]
 
 BACKENDS = ("threads", "processes")
 
@@ -53,6 +55,30 @@ def default_backend(task_kwargs: dict | None = None) -> str:
     if hooks.dispatcher_wanted() == "python" or native.unavailable_reason() is not None:
         return "processes"
     return "threads"
+
+
+def shares(n: int, workers: int) -> list[slice]:
+    """``n`` items in ``workers`` contiguous shares, as even as it goes."""
+    bounds = np.linspace(0, n, workers + 1).round().astype(int)
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+class ThreadShares:
+    """``fn(i)`` for ``i`` in ``range(n)`` on a thread pool: each of ``workers`` threads
+    takes its contiguous share (:func:`shares`) in order; the results come back in
+    order. For work that releases the GIL (the compiled physics)."""
+
+    def __init__(self, n: int, workers: int, name: str = "auv_mj"):
+        self.slices = shares(n, workers)
+        self._pool = ThreadPoolExecutor(len(self.slices), thread_name_prefix=name)
+
+    def map(self, fn) -> list:
+        parts = self._pool.map(lambda sl: [fn(i) for i in range(sl.start, sl.stop)],
+                               self.slices)
+        return [r for part in parts for r in part]
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
 
 
 class WorkerLost(RuntimeError):
@@ -131,14 +157,13 @@ class BatchEnvironment:
         kwargs = [dict(task_kwargs or {}, random=s) for s in seeds]
         self.n = n
         self.workers = min(n, workers or default_workers())
-        # environments per worker, as even as it goes
-        bounds = np.linspace(0, n, self.workers + 1).round().astype(int)
-        self._slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+        self._slices = shares(n, self.workers)  # environments per worker
         self.backend = default_backend(task_kwargs) if backend is None else backend
         if self.backend not in BACKENDS:
             raise ValueError(f"backend = {backend!r}: expected one of {', '.join(BACKENDS)}")
         self._conns, self._procs = [], []
-        self._envs, self._pool = [], None
+        self._envs: list = []
+        self._threads: ThreadShares | None = None
         self._lost: str | None = None
         if self.backend == "threads":
             try:
@@ -148,7 +173,7 @@ class BatchEnvironment:
             except BaseException:
                 self.close()
                 raise
-            self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="auv_mj-env")
+            self._threads = ThreadShares(n, self.workers, "auv_mj-env")
             return
         ctx = mp.get_context("spawn")
         for sl in self._slices:
@@ -166,20 +191,16 @@ class BatchEnvironment:
             self.close()
             raise
 
-    def _all(self, cmd: str, payloads: Sequence | None = None) -> list:
-        if self._pool is not None:
-            def share(i: int) -> list:
-                batch = self._envs[self._slices[i]]
-                if cmd == "reset":
-                    return [e.reset() for e in batch]
-                return [e.step(a) for e, a in zip(batch, payloads[i])]
-
-            out = []
-            for part in self._pool.map(share, range(len(self._slices))):
-                out.extend(part)
-            return out
-        for i in range(len(self._conns)):
-            self._send(i, (cmd, None if payloads is None else payloads[i]))
+    def _all(self, cmd: str, actions: np.ndarray | None = None) -> list:
+        """``reset`` or ``step`` (with ``actions``, one row per environment) of every
+        environment: their ``TimeStep``\\ s, in order."""
+        if self._threads is not None:
+            envs = self._envs
+            if cmd == "reset":
+                return self._threads.map(lambda i: envs[i].reset())
+            return self._threads.map(lambda i: envs[i].step(actions[i]))
+        for i, sl in enumerate(self._slices):
+            self._send(i, (cmd, None if actions is None else actions[sl]))
         out, error = [], None
         for i in range(len(self._conns)):
             try:
@@ -211,13 +232,19 @@ class BatchEnvironment:
             raise value
         return value
 
-    def _worker_lost(self, i: int) -> None:
+    def _worker_lost(self, i: int) -> NoReturn:
         proc, sl = self._procs[i], self._slices[i]
         proc.join(timeout=1.0)
         self._lost = (f"environment worker {i} (pid {proc.pid}) ended, exit code"
                       f" {proc.exitcode}: environments {sl.start}..{sl.stop - 1} of"
                       f" {self.n} are lost; make a new BatchEnvironment")
         raise WorkerLost(self._lost)
+
+    @property
+    def environments(self) -> list:
+        """The environments, with the ``"threads"`` backend (empty with processes, whose
+        environments live in the workers)."""
+        return list(self._envs)
 
     def specs(self):
         """(action spec, observation spec) of one environment (all are alike)."""
@@ -235,13 +262,13 @@ class BatchEnvironment:
         actions = np.asarray(actions, dtype=float)
         if actions.shape[0] != self.n:
             raise ValueError(f"actions for {actions.shape[0]} environments, expected {self.n}")
-        return self._all("step", [actions[sl] for sl in self._slices])
+        return self._all("step", actions)
 
     def close(self) -> None:
         """Stop the workers and close the environments."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
+        if self._threads is not None:
+            self._threads.close()
+            self._threads = None
         for e in self._envs:
             e.close()
         self._envs = []

@@ -39,7 +39,6 @@ without a seed continues the current sequence.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import gymnasium
@@ -49,6 +48,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from auv_mj import envs
+from auv_mj.envs.batch import ThreadShares
 
 __all__ = ["GYM_IDS", "AuvGymEnv", "AuvVectorEnv", "register_envs"]
 
@@ -202,7 +202,7 @@ class AuvVectorEnv(VectorEnv):
             raise ValueError(f"num_envs = {num_envs!r}: expected at least 1")
         self.num_envs = num_envs
         self.envs: list[AuvGymEnv] = []
-        self._pool = None
+        self._threads = None
         try:
             self.envs = [AuvGymEnv(task_name, **kwargs) for _ in range(num_envs)]
         except BaseException:
@@ -215,17 +215,10 @@ class AuvVectorEnv(VectorEnv):
         self.single_observation_space = first.observation_space
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        workers = min(num_envs, workers or default_workers())
-        bounds = np.linspace(0, num_envs, workers + 1).round().astype(int)
-        self._shares = [range(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
-        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="auv_mj-gym")
+        self._threads = ThreadShares(num_envs, min(num_envs, workers or default_workers()),
+                                     "auv_mj-gym")
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._obs = np.zeros(self.observation_space.shape, dtype=np.float64)
-
-    def _map(self, fn) -> list:
-        """``fn(i)`` for every environment, each thread its share in order; in order."""
-        parts = self._pool.map(lambda share: [fn(i) for i in share], self._shares)
-        return [r for part in parts for r in part]
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
@@ -240,7 +233,7 @@ class AuvVectorEnv(VectorEnv):
         mask = np.asarray(options.pop("reset_mask", np.ones(n, dtype=bool)), dtype=bool)
         if mask.shape != (n,):
             raise ValueError(f"options['reset_mask'] has shape {mask.shape}: expected ({n},)")
-        results = self._map(lambda i: self.envs[i].reset(seed=seeds[i], options=options)
+        results = self._threads.map(lambda i: self.envs[i].reset(seed=seeds[i], options=options)
                             if mask[i] else None)
         infos: dict[str, Any] = {}
         for i, r in enumerate(results):
@@ -264,7 +257,7 @@ class AuvVectorEnv(VectorEnv):
                 return obs, 0.0, False, False, info
             return self.envs[i].step(actions[i])
 
-        results = self._map(one)
+        results = self._threads.map(one)
         rewards = np.zeros(self.num_envs, dtype=np.float64)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
@@ -281,9 +274,9 @@ class AuvVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the threads and close every environment."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
+        if self._threads is not None:
+            self._threads.close()
+            self._threads = None
         for env in self.envs:
             env.close()
         self.envs = []

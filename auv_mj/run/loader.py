@@ -49,6 +49,7 @@ from auv_mj.control.commands import (
     Value,
 )
 from auv_mj.control.guidance.missions import (
+    CRAB_MODE,
     CRAB_MODES,
     CRAB_TIME_CONSTANT_S,
     MAX_CRAB_DEG,
@@ -436,7 +437,7 @@ def _crab(ctx: FileContext, table: dict, guided: GuidedMission | None) -> dict[s
                ("mode", "time_constant_s", "min_speed_m_s", "max_deg"))
     key = "guidance.crab."
     return {
-        "mode": read_choice(ctx, key + "mode", table.get("mode", "current"), CRAB_MODES),
+        "mode": read_choice(ctx, key + "mode", table.get("mode", CRAB_MODE), CRAB_MODES),
         "time_constant_s": read_number(ctx, key + "time_constant_s",
                                        table.get("time_constant_s", CRAB_TIME_CONSTANT_S),
                                        lo=0.0, hi=1e4),

@@ -215,14 +215,13 @@ class LineOfSight:
         return self.params.default_speed if s is None else float(s)
 
     def _reached(self, k: int, x: float, y: float) -> bool:
-        a, b = self.waypoints[k], self.waypoints[k + 1]
-        if self.params.arcs and b.curvature != 0.0:
-            # an arc ends where the vehicle passes its end's radial line, not at the
-            # acceptance circle: the next leg starts along the arc's end tangent
-            return self._errors(k, x, y)[0] >= self._errors(k, b.x, b.y)[3]
-        if math.hypot(b.x - x, b.y - y) <= self.params.acceptance_radius:
+        b = self.waypoints[k + 1]
+        # an arc ends where the vehicle passes its end's radial line, not at the
+        # acceptance circle: the next leg starts along the arc's end tangent
+        arc = self.params.arcs and b.curvature != 0.0
+        if not arc and math.hypot(b.x - x, b.y - y) <= self.params.acceptance_radius:
             return True
-        if self.params.switch_on_pass:
+        if arc or self.params.switch_on_pass:
             xe, _, _, L = self._errors(k, x, y)
             return xe >= L
         return False

@@ -39,6 +39,8 @@ class Mission:
 CRAB_MODES = ("current", "course", "none")
 """How :class:`WaypointMission` turns the LOS course into a heading."""
 
+CRAB_MODE = "current"
+""":class:`WaypointMission`'s default ``crab`` (one of :data:`CRAB_MODES`)."""
 CRAB_TIME_CONSTANT_S = 5.0
 """:class:`WaypointMission`'s default ``crab_time_constant`` (s)."""
 MIN_CRAB_SPEED_M_S = 0.2
@@ -81,7 +83,7 @@ class WaypointMission(Mission):
     """
 
     def __init__(self, waypoints: Sequence[Waypoint], los: LOSParams | None = None, *,
-                 crab: str = "current", crab_time_constant: float = CRAB_TIME_CONSTANT_S,
+                 crab: str = CRAB_MODE, crab_time_constant: float = CRAB_TIME_CONSTANT_S,
                  min_crab_speed: float = MIN_CRAB_SPEED_M_S,
                  max_crab_deg: float = MAX_CRAB_DEG,
                  rate_feedforward: bool = True):
